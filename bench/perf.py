@@ -41,7 +41,7 @@ from bench.config import load_config
 from bench.controller.cascade import Cascade, QPError
 from bench.pipeline import build
 
-SOLVERS = ("daqp", "quadprog", "proxqp", "clarabel", "osqp")
+SOLVERS = ("daqp", "daqp_qpsolvers", "quadprog", "proxqp", "clarabel", "osqp")
 # The paper's grid (Table II): AGS 12 x 2000, COBYLA 12 x 500, CCMA-ES 30 seeds x 500 on each
 # feasible start (a CCMA-ES run from an infeasible start costs one roll-out).
 GRID = {"ags": (12, 1, 2000), "cobyla": (12, 1, 500), "ccmaes": (None, 30, 500)}
@@ -55,7 +55,7 @@ def replay_physics(problem, record) -> float:
     mujoco.mj_resetData(m, d)
     m.body_mass[ro.payload_ids] = 0.0
     d.qpos[:] = problem.robot.qpos0
-    for k, ctrl in enumerate(record.ctrl):
+    for k, ctrl in enumerate(record.ctrl[:record.n_simulated]):
         if record.grasp_step is not None and k + 1 == record.grasp_step:
             m.body_mass[ro.payload_ids] = problem.robot.payload_mass / len(ro.payload_ids)
         d.ctrl[:] = ctrl
@@ -186,7 +186,7 @@ def main(argv: list[str]) -> int:
         stages.append(ctl.timings)
         ctl.timings = None
         floors.append(replay_physics(problem, outcome.record))
-    steps = len(outcome.record.ctrl)
+    steps = outcome.record.n_simulated
     wall, floor = statistics.median(walls), statistics.median(floors)
     breakdown = {k: statistics.median(s.get(k, 0.0) for s in stages) for k in ("physics", "tasks", "kinematics", "qp")}
     breakdown = {"physics": breakdown["physics"], "kinematics_and_jacobians": breakdown["tasks"] + breakdown["kinematics"],

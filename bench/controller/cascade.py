@@ -177,6 +177,8 @@ class Cascade:
         self.feasibility_tol = float(feasibility_tol)
         self.kkt_tol = float(kkt_tol)
         self.active_set_iter = int(active_set_iter)
+        self._box_cache: dict[str, tuple] = {}
+        self._stacked: tuple = (None, None, None)
         self.last_paths: tuple[str, ...] = ()
         """How each level of the last `solve` went: "closed-form", "qp", "active-set", "skipped"."""
 
@@ -203,12 +205,13 @@ class Cascade:
         x = np.zeros(self.n)
         N: np.ndarray | None = None  # basis of the directions still free; None: all (x = 0)
         paths: list[str] = []
+        last = len(levels)
         for k, (A, b) in enumerate(levels, start=1):
             A, b = self._check_level(k, A, b)
             if A.shape[0] == 0 or (N is not None and N.shape[1] == 0):
                 paths.append(SKIPPED)
                 continue
-            x, N, path = self._level(k, A, b, x, N, C, e, row_norms)
+            x, N, path = self._level(k, A, b, x, N, C, e, row_norms, last=k == last)
             paths.append(path)
         self.last_paths = tuple(paths)
         return x
@@ -225,14 +228,19 @@ class Cascade:
         C: np.ndarray,
         e: np.ndarray,
         row_norms: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, str]:
-        """Solve level k around x in span(N); return the new x, the new N and the path taken.
+        last: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray | None, str]:
+        """Solve level k around x in span(N); return the new x, the new N (None after the
+        ``last`` level: nothing below needs it) and the path taken.
 
         ``N`` None means no level was solved yet: x = 0 and every direction is free.
         """
         eps, tol = self.regularization, self.feasibility_tol
         first = N is None
-        U, s, Vt = np.linalg.svd(A if first else A @ N, full_matrices=True)
+        AN = A if first else A @ N
+        # Vt must span all of span(N) (the level's directions and its null space); U only
+        # needs its first min(m, n) columns, so the full U of a tall level is not computed.
+        U, s, Vt = np.linalg.svd(AN, full_matrices=AN.shape[0] < AN.shape[1])
         B = Vt.T if first else N @ Vt.T  # span(N), ordered: the level's directions, its null
         m = s.size
         # x_new = x + B (d ∘ u) makes the level's Hessian the identity in u:
@@ -271,6 +279,8 @@ class Cascade:
                 f"QP solver {self.solver_name!r} found no solution at level {k} "
                 "(infeasible constraints or solver failure)"
             )
+        if last:
+            return x + B @ (d * u), None, path
         rank = int(np.count_nonzero(s > self.rank_tol * s[0])) if m and s[0] > 0 else 0
         return x + B @ (d * u), B[:, rank:], path
 
@@ -350,12 +360,28 @@ class Cascade:
                 raise BenchError(
                     f"cascade: {name} must have shape ({n},) without NaN, got {v.shape}"
                 )
-            idx = np.flatnonzero(np.isfinite(v))
-            block = np.zeros((idx.size, n))
-            block[np.arange(idx.size), idx] = sign
+            finite = np.isfinite(v)
+            idx, block, ones = self._box_rows(name, finite, sign)
             rows.append(block)
             rhs.append(sign * v[idx])
-            norms.append(np.ones(idx.size))
+            norms.append(ones)
         if not rows:
             return np.zeros((0, n)), np.zeros(0), np.zeros(0)
+        if len(rows) == 2 and G is None:  # box only (the controller's case): stacked once
+            key = (self._box_cache["ub"][0], self._box_cache["lb"][0])
+            if self._stacked[0] != key:
+                self._stacked = (key, np.vstack(rows), np.concatenate(norms))
+            return self._stacked[1], np.concatenate(rhs), self._stacked[2]
         return np.vstack(rows), np.concatenate(rhs), np.concatenate(norms)
+
+    def _box_rows(self, name: str, finite: np.ndarray, sign: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The ±unit rows of a bound's finite entries: (indices, rows, row norms), kept while
+        the pattern of finite entries does not change (the controller's never does)."""
+        key = (name, finite.tobytes())
+        cached = self._box_cache.get(name)
+        if cached is None or cached[0] != key:
+            idx = np.flatnonzero(finite)
+            block = np.zeros((idx.size, self.n))
+            block[np.arange(idx.size), idx] = sign
+            cached = self._box_cache[name] = (key, idx, block, np.ones(idx.size))
+        return cached[1], cached[2], cached[3]

@@ -18,7 +18,7 @@ from omegaconf import OmegaConf
 from bench.controller.bench_solvers import make_problem
 from bench.controller.cascade import ACTIVE_SET, CLOSED_FORM, QP, SKIPPED, Cascade, QPError
 from bench.controller.cascade import weighted_sum
-from bench.controller.qp import QpsolversSolver
+from bench.controller.qp import DaqpSolver, QpsolversSolver
 from bench.errors import BenchError
 
 SOLVERS = ["daqp", "quadprog", "proxqp", "clarabel", "osqp"]
@@ -262,8 +262,37 @@ def test_unknown_solver_name():
 
 def test_configs_name_their_backend():
     for name in SOLVERS:
-        backend = solver(name)
-        assert isinstance(backend, QpsolversSolver) and backend.name == name
+        assert solver(name).name == name
+    assert isinstance(solver("daqp"), DaqpSolver)  # the default calls DAQP directly
+    via = solver("daqp_qpsolvers")
+    assert isinstance(via, QpsolversSolver) and via.name == "daqp"
+
+
+@pytest.mark.parametrize("blocks", ["box", "G", "A", "box+G", "box+G+A", "G+A", "none"])
+def test_direct_daqp_is_qpsolvers_daqp(blocks):
+    """DaqpSolver packs the problem as qpsolvers does: the same x, bit for bit."""
+    rng = np.random.default_rng(len(blocks))
+    n = 9
+    direct, via = DaqpSolver(), QpsolversSolver("daqp")
+    for trial in range(20):
+        M = rng.standard_normal((12, n))
+        P, q = M.T @ M + 1e-3 * np.eye(n), -M.T @ (3.0 * rng.standard_normal(12))
+        G = h = A = b = lb = ub = None
+        if "box" in blocks:
+            lb, ub = np.full(n, -0.3), np.full(n, 0.3)
+            lb[0], ub[1] = -np.inf, np.inf
+        if "G" in blocks:
+            G, h = rng.standard_normal((4, n)), rng.uniform(0.0, 0.5, 4)
+        if "A" in blocks:
+            A, b = rng.standard_normal((2, n)), 0.1 * rng.standard_normal(2)
+        x = direct.solve(P, q, G, h, A, b, lb, ub)
+        y = via.solve(P, q, G, h, A, b, lb, ub)
+        assert x is not None and y is not None
+        np.testing.assert_array_equal(x, y)
+    # infeasible: both report None
+    G, h = np.vstack([np.eye(n)[:1], -np.eye(n)[:1]]), np.array([-1.0, -1.0])
+    assert direct.solve(np.eye(n), np.zeros(n), G, h) is None
+    assert via.solve(np.eye(n), np.zeros(n), G, h) is None
 
 
 @pytest.mark.parametrize("name", SOLVERS)
