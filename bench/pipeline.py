@@ -20,7 +20,7 @@ from bench.problem import LiftProblem
 from bench.promp import ProMP, fit_promp
 from bench.retarget import FLOOR, chain_length, ratios, retarget
 from bench.robot.model import Robot
-from bench.rollout import GraspRegion, Rollout
+from bench.rollout import EarlyStop, GraspRegion, Rollout
 
 DEMO_DIR = Path(__file__).parent / "data" / "demos"
 
@@ -107,6 +107,21 @@ def fit_references(
     return promps, used
 
 
+def early_stop(task: DictConfig) -> EarlyStop | None:
+    """`task.early_stop` (null: off), checked to stop only where the standing constraints are
+    already violated for good."""
+    spec = task.get("early_stop")
+    if spec is None:
+        return None
+    stop = EarlyStop(**OmegaConf.to_container(spec))
+    if not stop.tilt > float(task.max_tilt):
+        raise BenchError(f"task.early_stop.tilt: expected more than task.max_tilt = {task.max_tilt} rad, got {stop.tilt}")
+    if not stop.root_height < float(task.min_root_height):
+        raise BenchError(f"task.early_stop.root_height: expected less than task.min_root_height = "
+                         f"{task.min_root_height} m, got {stop.root_height}")
+    return stop
+
+
 def build(cfg: DictConfig) -> tuple[LiftProblem, dict[str, Any]]:
     """The problem for a composed config, and facts worth reporting (ratios, robot changes)."""
     robot: Robot = instantiate(cfg.robot, _convert_="all")
@@ -115,7 +130,7 @@ def build(cfg: DictConfig) -> tuple[LiftProblem, dict[str, Any]]:
     controller.bind(robot.model, robot.sites, robot.joints)
     task = cfg.task
     region = GraspRegion(**OmegaConf.to_container(task.grasp_region))
-    rollout = Rollout(robot, controller, region)
+    rollout = Rollout(robot, controller, region, early_stop(task))
     recordings = load_demos(list(cfg.init.paths))
     rt = cfg.retarget
     promps, k_used = fit_references(

@@ -84,6 +84,8 @@ class LiftProblem:
         f = self.cost.of(record, self.robot.effort_limit, self.robot.joints)
         margins = self.constraints(record)
         info = {"failure": record.failure} if record.failure else {}
+        if record.stopped:
+            info["stopped"] = record.stopped
         if record.failure:  # a failed roll-out is infeasible whatever its margins say
             margins["standing_height"] = max(margins["standing_height"], 0.0) + self.failure_margin
         g = np.array([margins[n] for n in self.constraint_names])

@@ -7,6 +7,16 @@ over each control period (Eq. 13's tau_i per step). The box (`robot.payload_mass
 between the palms) is added at the first control instant at which both measured palm points
 are in the grasp region (Eqs. 15–16).
 
+Early stop (`EarlyStop`): a roll-out whose root has tilted past `tilt` or sunk below
+`root_height` — both beyond the standing constraints' limits, whose margins are running
+maxima — is infeasible whatever follows, and is ended there (a fall: at ~1 rad the robot is
+~0.15 s from the floor). The record is completed as if time stood still: every measured series
+holds its last value and the remaining control periods are charged at the last measured
+torques. So the feasibility is the one the full roll-out would reach; the standing margins are
+the full ones capped near the stop thresholds (a min of continuous functions: continuous); the
+other margins are those of the motion up to the stop, held; and F counts every period of the
+episode, at torques a falling robot really produced, never the zero of a cut-short sum.
+
 Units: seconds, metres, radians, N·m; world frame X forward, Y left, Z up.
 """
 
@@ -34,6 +44,15 @@ class GraspRegion:
     return_z: float = 0.40
 
 
+@dataclass(frozen=True)
+class EarlyStop:
+    """End a roll-out once its root tilted past `tilt` (rad, from the vertical) or sank below
+    `root_height` (m, world Z): thresholds beyond the standing constraints' own limits."""
+
+    tilt: float = 1.0
+    root_height: float = 0.15
+
+
 @dataclass
 class Record:
     """What one roll-out measured, sampled at the control instants k = 0..T.
@@ -56,6 +75,8 @@ class Record:
     grasp_step: int | None
     failure: str | None = None
     info: dict = field(default_factory=dict)
+    stopped: str | None = None  # why the roll-out was ended early (see `EarlyStop`), if it was
+    n_simulated: int | None = None  # control periods actually simulated (None: all of them)
 
 
 class Rollout:
@@ -65,10 +86,13 @@ class Rollout:
         robot: the compiled scene.
         controller: a bound `StackController` (any backend).
         region: the grasp region and return height.
+        early_stop: when to end a fallen roll-out (None: always play it to the end).
     """
 
-    def __init__(self, robot: Robot, controller: StackController, region: GraspRegion):
+    def __init__(self, robot: Robot, controller: StackController, region: GraspRegion,
+                 early_stop: EarlyStop | None = None):
         self.robot = robot
+        self.early_stop = early_stop
         self.model = robot.model
         self.controller = controller
         self.region = region
@@ -113,7 +137,8 @@ class Rollout:
         limit_torque = np.zeros((n_steps, nj))
         ctrl = np.zeros((n_steps, m.nu))
         grasp_step = None
-        failure = None
+        failure = stopped = None
+        stop = self.early_stop
 
         def measure(k: int) -> None:
             root_pos[k] = d.xpos[self.root_id]
@@ -150,14 +175,23 @@ class Rollout:
                 m.body_mass[self.payload_ids] = self.robot.payload_mass / len(self.payload_ids)
             measure(k + 1)
             k_done = k + 1
+            if stop is not None and (tilt[k_done] > stop.tilt or root_pos[k_done, 2] < stop.root_height):
+                stopped = (f"fell at t = {k_done * self.controller.dt:.2f} s (root tilt {tilt[k_done]:.2f} rad, "
+                           f"height {root_pos[k_done, 2]:.2f} m)")
+                break
 
-        if failure is not None:  # hold the last measurement so the margins stay defined
+        if failure is not None or stopped is not None:  # hold the last measurement
             for arr in (root_pos, tilt, com, palms, joint_pos, payload):
                 arr[k_done + 1:] = arr[k_done]
+        if failure is not None:
             torque[k_done:] = self.robot.effort_limit  # never reward failing: charge the limits
+        elif stopped is not None and k_done < n_steps:  # the rest at the last measured torques
+            for arr in (torque, limit_torque, ctrl):
+                arr[k_done:] = arr[k_done - 1]
         times = np.arange(n) * self.controller.dt
         return Record(times, {k: np.asarray(v) for k, v in references.items()}, root_pos, tilt, com, palms,
-                      torque, limit_torque, joint_pos, ctrl, payload, grasp_step, failure)
+                      torque, limit_torque, joint_pos, ctrl, payload, grasp_step, failure,
+                      stopped=stopped, n_simulated=k_done)
 
     def _in_grasp_region(self, palms: np.ndarray) -> bool:
         return bool(np.all(palms[:, 0] > self.region.x_min) and np.all(palms[:, 2] < self.region.z_max))

@@ -35,6 +35,9 @@ task:                      # the lift (Sec. IV-A)
   max_tilt: 0.5236         # rad (30 deg): the root link tilted past this means it fell
   hold_s: 0.5              # s the final reference is held after the phase reaches 1
   failure_margin: 1.0      # added to the standing margin when a roll-out fails (divergence, no QP solution)
+  early_stop:              # end a roll-out that fell (infeasible for good; see bench/rollout.py); null: never
+    tilt: 1.0              # rad, root tilt past max_tilt: ~0.15 s after passing 30 deg, a fall under way
+    root_height: 0.15      # m, root below min_root_height
 
 hydra:
   job:

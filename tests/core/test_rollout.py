@@ -62,3 +62,52 @@ def test_return_margin_alone_when_the_return_height_is_out_of_reach():
     assert out.margins["return"] > 0.3  # the palms end near 0.5 m: ~0.4 m short
     assert out.margins["grasp"] < 0 and out.margins["standing_height"] < 0 and out.margins["standing_tilt"] < 0
     assert not out.evaluation.feasible
+
+
+@pytest.fixture(scope="module")
+def dive(problem_r1):
+    """A waist reference that dives to 5 cm above the floor: the robot falls."""
+    x = problem_r1.x0.copy()
+    x[1:4] = 0.05
+    return x
+
+
+def test_a_fall_is_ended_early_and_stays_infeasible(problem_r1, dive):
+    from bench.config import load_config
+    from bench.pipeline import build
+
+    full_problem = build(load_config(["init=r1", "task.early_stop=null"]))[0]
+    full = full_problem.simulate(dive)
+    cut = problem_r1.simulate(dive)
+    rec, n = cut.record, cut.record.n_simulated
+    steps = len(rec.torque)
+    assert full.record.stopped is None and full.record.n_simulated == steps
+    assert rec.stopped is not None and "fell at t =" in rec.stopped and cut.evaluation.info["stopped"] == rec.stopped
+    assert n < 0.6 * steps  # most of the episode is not simulated
+    stop = problem_r1.rollout.early_stop
+    assert rec.root_tilt[n] > stop.tilt or rec.root_pos[n, 2] < stop.root_height
+    # up to the stop, the very same motion as the full roll-out
+    np.testing.assert_array_equal(rec.torque[:n], full.record.torque[:n])
+    np.testing.assert_array_equal(rec.root_tilt[:n + 1], full.record.root_tilt[:n + 1])
+    # the same verdict; the standing margins violated, capped by the full ones
+    assert not cut.evaluation.feasible and not full.evaluation.feasible
+    for name in ("standing_height", "standing_tilt"):
+        assert cut.margins[name] <= full.margins[name] + 1e-12
+    assert max(cut.margins["standing_height"], cut.margins["standing_tilt"]) > 0
+    # the rest of the episode is charged at the last measured torques: F counts every period
+    np.testing.assert_array_equal(rec.torque[n:], np.repeat(rec.torque[n - 1:n], steps - n, axis=0))
+    assert cut.evaluation.f == pytest.approx(problem_r1.cost.of(rec, problem_r1.robot.effort_limit, problem_r1.robot.joints))
+    partial = rec.torque[:n] + rec.limit_torque[:n]
+    assert cut.evaluation.f > problem_r1.cost(partial, problem_r1.robot.effort_limit, problem_r1.robot.joints)
+
+
+@pytest.mark.parametrize("override, key", [("task.early_stop.tilt=0.3", "task.early_stop.tilt"),
+                                           ("task.early_stop.root_height=0.4", "task.early_stop.root_height")])
+def test_early_stop_only_where_the_start_is_already_infeasible(override, key):
+    from bench.config import load_config
+    from bench.errors import BenchError
+    from bench.pipeline import build
+
+    with pytest.raises(BenchError, match=key) as err:
+        build(load_config(["init=r1", override]))
+    assert "\n" not in str(err.value)
