@@ -15,7 +15,9 @@
   control step at the same states, beside ours (tasks + cascade).
 - `rollouts_per_s`: throughput of independent roll-outs on all cores (joblib, one problem per
   worker, as `make table2` runs them) and `projected_full_table2_h`, the wall time of the
-  full paper grid at that rate; `peak_rss_mb_per_worker`.
+  full paper grid at that rate (points near the start, which stand: an upper bound);
+  `far_points`: the same for points at 0.1 of the range, CCMA-ES's first steps, which mostly
+  fall and end early (`simulated_fraction` of their control steps run); `peak_rss_mb_per_worker`.
 
 Writes outputs/bench/perf.json and prints a summary.
 """
@@ -133,25 +135,34 @@ def peer_row(problem, states: list) -> dict:
             "ours_us_per_step": statistics.median(ours) * 1e6}
 
 
-def _worker(overrides: list[str], n: int) -> tuple[int, float, float]:
+def _worker(overrides: list[str], n: int, spread: float) -> tuple[int, float, float, int, int]:
     problem, _ = build(load_config(overrides))
     problem.simulate(problem.x0)
     rng = np.random.default_rng(os.getpid())
+    span = problem.upper - problem.lower
     t0 = time.perf_counter()
-    for _ in range(n):  # points near the start, as an optimizer visits them
-        problem.simulate(np.clip(problem.x0 + 0.01 * rng.standard_normal(problem.dim), problem.lower, problem.upper))
-    return n, time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    simulated = total = 0
+    for _ in range(n):  # points around the start, as an optimizer visits them
+        x = np.clip(problem.x0 + spread * span * rng.standard_normal(problem.dim), problem.lower, problem.upper)
+        record = problem.simulate(x).record
+        simulated += record.n_simulated
+        total += len(record.ctrl)
+    return n, time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, simulated, total
 
 
-def throughput(overrides: list[str], per_worker: int) -> dict:
+def throughput(overrides: list[str], per_worker: int, spread: float) -> dict:
+    """Roll-outs per second on all cores for points drawn at `spread` x the bound range
+    around the start (0.01: near the start, as COBYLA and a converged CCMA-ES visit them;
+    0.1: CCMA-ES's first steps, mostly falls, which the early stop cuts short)."""
     n_jobs = os.cpu_count() or 1
     t0 = time.perf_counter()
-    rows = Parallel(n_jobs=n_jobs)(delayed(_worker)(overrides, per_worker) for _ in range(n_jobs))
+    rows = Parallel(n_jobs=n_jobs)(delayed(_worker)(overrides, per_worker, spread) for _ in range(n_jobs))
     wall = time.perf_counter() - t0
     busy = max(r[1] for r in rows)  # simulation time, without each worker's start-up
     done = sum(r[0] for r in rows)
     return {"workers": n_jobs, "rollouts": done, "wall_s_with_startup": wall,
-            "rollouts_per_s": done / busy, "peak_rss_mb_per_worker": max(r[2] for r in rows)}
+            "rollouts_per_s": done / busy, "peak_rss_mb_per_worker": max(r[2] for r in rows),
+            "simulated_fraction": sum(r[3] for r in rows) / sum(r[4] for r in rows)}
 
 
 def grid_rollouts(n_feasible: int) -> int:
@@ -193,7 +204,8 @@ def main(argv: list[str]) -> int:
                  "qp": breakdown["qp"]}
     breakdown["bookkeeping"] = max(wall - sum(breakdown.values()), 0.0)
     states = sample_problems(problem, opts["samples"])
-    tp = throughput(overrides, opts["grid_rollouts"])
+    tp = throughput(overrides, opts["grid_rollouts"], 0.01)
+    far = throughput(overrides, opts["grid_rollouts"], 0.1)
     total = grid_rollouts(opts["feasible_starts"])
     perf = {
         "init": opts["init"],
@@ -211,6 +223,8 @@ def main(argv: list[str]) -> int:
         **tp,
         "full_table2_rollouts": total,
         "projected_full_table2_h": total / tp["rollouts_per_s"] / 3600,
+        "far_points": {"spread": 0.1, "rollouts_per_s": far["rollouts_per_s"],
+                       "simulated_fraction": far["simulated_fraction"]},
         "rollout_wall_s_all": walls,
         "physics_floor_s_all": floors,
         "F": outcome.evaluation.f,
@@ -233,6 +247,8 @@ def main(argv: list[str]) -> int:
     print(f"throughput {tp['rollouts_per_s']:.2f} roll-outs/s on {tp['workers']} workers "
           f"(peak RSS {tp['peak_rss_mb_per_worker']:.0f} MB each); full Table II grid "
           f"({total} roll-outs) projected at {perf['projected_full_table2_h']:.1f} h")
+    print(f"points at 0.1 of the range (CCMA-ES's first steps): {far['rollouts_per_s']:.2f} roll-outs/s, "
+          f"{far['simulated_fraction']:.0%} of their control steps simulated (falls end early)")
     print(f"wrote {out / 'perf.json'}")
     return 0
 

@@ -48,6 +48,10 @@ store:
     - bench/table2/runner.py
     - bench/table2/settings.py
     - conf/table2.yaml
+    - bench/perf.py                        # benchmarks and reports outside the grid
+    - bench/initial_sets.py
+    - bench/controller/bench_solvers.py
+    - bench/controller/bench_hierarchy.py
   packages: [numpy, scipy, mujoco, icub-models, mink, qpsolvers, daqp, quadprog, proxsuite, clarabel, osqp, nlopt, cma]
 
 table:
