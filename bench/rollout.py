@@ -11,11 +11,13 @@ Early stop (`EarlyStop`): a roll-out whose root has tilted past `tilt` or sunk b
 `root_height` — both beyond the standing constraints' limits, whose margins are running
 maxima — is infeasible whatever follows, and is ended there (a fall: at ~1 rad the robot is
 ~0.15 s from the floor). The record is completed as if time stood still: every measured series
-holds its last value and the remaining control periods are charged at the last measured
-torques. So the feasibility is the one the full roll-out would reach; the standing margins are
-the full ones capped near the stop thresholds (a min of continuous functions: continuous); the
-other margins are those of the motion up to the stop, held; and F counts every period of the
-episode, at torques a falling robot really produced, never the zero of a cut-short sum.
+holds its last value and the remaining control periods are charged at the effort limits
+(as a roll-out whose controller or physics failed). So the feasibility is the one the full
+roll-out would reach; the standing margins are the full ones capped near the stop thresholds
+(a min of continuous functions: continuous); the other margins are those of the motion up to
+the stop, held; and F counts every period of the episode, those not simulated at the effort
+limits (normalized torque 1 on every joint: what the motors can deliver at most, since the
+servos saturate there), so a fall is never cheaper than the motor effort it would have cost.
 
 Units: seconds, metres, radians, N·m; world frame X forward, Y left, Z up.
 """
@@ -183,11 +185,10 @@ class Rollout:
         if failure is not None or stopped is not None:  # hold the last measurement
             for arr in (root_pos, tilt, com, palms, joint_pos, payload):
                 arr[k_done + 1:] = arr[k_done]
-        if failure is not None:
-            torque[k_done:] = self.robot.effort_limit  # never reward failing: charge the limits
-        elif stopped is not None and k_done < n_steps:  # the rest at the last measured torques
-            for arr in (torque, limit_torque, ctrl):
-                arr[k_done:] = arr[k_done - 1]
+            # Never reward failing: the periods not simulated are charged at the effort limits,
+            # the most the motors could spend (a falling robot's last torques can be small: its
+            # feet leave the floor, and charging those made a fall look 4x cheaper than a lift).
+            torque[k_done:] = self.robot.effort_limit
         times = np.arange(n) * self.controller.dt
         return Record(times, {k: np.asarray(v) for k, v in references.items()}, root_pos, tilt, com, palms,
                       torque, limit_torque, joint_pos, ctrl, payload, grasp_step, failure,

@@ -94,11 +94,16 @@ def test_a_fall_is_ended_early_and_stays_infeasible(problem_r1, dive):
     for name in ("standing_height", "standing_tilt"):
         assert cut.margins[name] <= full.margins[name] + 1e-12
     assert max(cut.margins["standing_height"], cut.margins["standing_tilt"]) > 0
-    # the rest of the episode is charged at the last measured torques: F counts every period
-    np.testing.assert_array_equal(rec.torque[n:], np.repeat(rec.torque[n - 1:n], steps - n, axis=0))
-    assert cut.evaluation.f == pytest.approx(problem_r1.cost.of(rec, problem_r1.robot.effort_limit, problem_r1.robot.joints))
-    partial = rec.torque[:n] + rec.limit_torque[:n]
-    assert cut.evaluation.f > problem_r1.cost(partial, problem_r1.robot.effort_limit, problem_r1.robot.joints)
+    # the rest of the episode is charged at the effort limits: a fall never looks cheap
+    limits = problem_r1.robot.effort_limit
+    np.testing.assert_array_equal(rec.torque[n:], np.broadcast_to(limits, (steps - n, len(limits))))
+    np.testing.assert_array_equal(rec.limit_torque[n:], 0.0)
+    assert cut.evaluation.f == pytest.approx(problem_r1.cost.of(rec, limits, problem_r1.robot.joints))
+    motor_only = full.record.torque  # the full fall's motor effort never exceeds the limits
+    assert cut.evaluation.f >= problem_r1.cost(np.vstack([rec.torque[:n] + rec.limit_torque[:n], motor_only[n:]]),
+                                               limits, problem_r1.robot.joints)
+    start = problem_r1.simulate(problem_r1.x0)
+    assert cut.evaluation.f > start.evaluation.f
 
 
 @pytest.mark.parametrize("override, key", [("task.early_stop.tilt=0.3", "task.early_stop.tilt"),
