@@ -408,12 +408,41 @@ def write_report(out: Path, df: pd.DataFrame, table: pd.DataFrame, store: RunSto
     lines += claim_torques(df, store, grid.figures)
     lines += claim_profile(df, store)
     lines += differences(grid, df, paper, table)
+    lines += compute_sessions(out)
     if notes:
         lines += ["## Figures not drawn", ""] + [f"- {n}" for n in notes] + [""]
     if len(failed):
         lines += ["## Failed runs", ""] + [f"- {r.optimizer}/{r.init}/s{r.seed}: {r.reason} "
                                            f"(runs/.failed/{r.key}/run.log)" for r in failed.itertuples()] + [""]
     atomic_write_text(out / "report.md", "\n".join(lines))
+
+
+def compute_sessions(out: Path) -> list[str]:
+    """The grid's sessions (out/sessions.jsonl): when each started, what it did, how long."""
+    from bench.table2.runner import read_sessions
+
+    sessions, current = [], None
+    for row in read_sessions(out):
+        if row.get("event") == "start":
+            current = {"start": row.get("time", "?"), "todo": row.get("todo"), "cached": row.get("cached"),
+                       "code": row.get("code_version", "?"), "end": None}
+            sessions.append(current)
+        elif row.get("event") == "end" and current is not None and current["end"] is None:
+            current.update(end=row.get("time"), executed=row.get("executed"), rollouts=row.get("rollouts"),
+                           wall_s=row.get("wall_s"))
+    if not sessions:
+        return []
+    lines = ["## Compute sessions", "",
+             "Each invocation that had runs to do (out/sessions.jsonl); a session without an end was "
+             "interrupted (its finished runs are kept, see table2.log).", "",
+             "| started | cached | to do | executed | roll-outs | wall | code version |", "|---|---:|---:|---:|---:|---:|---|"]
+    for s in sessions:
+        if s["end"] is None:
+            lines.append(f"| {s['start']} | {s['cached']} | {s['todo']} | interrupted | | | {s['code']} |")
+        else:
+            lines.append(f"| {s['start']} | {s['cached']} | {s['todo']} | {s['executed']} | {s['rollouts']} | "
+                         f"{float(s['wall_s']) / 3600:.2f} h | {s['code']} |")
+    return lines + [""]
 
 
 def _codes(df: pd.DataFrame, store: RunStore) -> list[str]:

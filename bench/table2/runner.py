@@ -6,12 +6,18 @@ longest first), each committing its own folder. The bar counts roll-outs (each r
 ``budget + 1``, the most it can take; a run that ends early, e.g. CCMA-ES's
 ``infeasible_start``, completes its weight at once) and refreshes from the progress notes of
 the runs in flight, so its ETA is over the whole remaining grid.
+
+Every invocation that has runs to do appends to ``out/sessions.jsonl``: a ``start`` line
+(time, runs to do and cached, the code version and package versions it runs with) and, unless
+the process is killed, an ``end`` line (runs executed, their roll-outs, the wall time). A grid
+resumed over several sessions thus keeps its compute history; report.md summarizes it.
 """
 
 from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import json
 import logging
 import os
 import signal
@@ -33,6 +39,7 @@ from bench.table2.worker import FAILED, RunTask, execute, failed_row, row_of
 
 class GridInterrupted(BenchError):
     """A worker process died: the grid stopped; finished runs are kept (run again to resume)."""
+SESSIONS = "sessions.jsonl"
 LOCAL_BACKENDS = ("loky", "multiprocessing")  # workers are child processes of the grid process
 PR_SET_PDEATHSIG = 1  # prctl(2) option: signal this process when its parent dies
 
@@ -114,8 +121,33 @@ def _grid_log(out: Path) -> logging.Logger:
     return logger
 
 
-def run_grid(specs: Sequence[RunSpec], store: RunStore, parallel: DictConfig, out: Path) -> list[dict]:
+def note_session(out: Path, event: str, **fields) -> None:
+    """Append one line to out/sessions.jsonl (one small write, flushed to disk)."""
+    line = json.dumps({"event": event, "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "pid": os.getpid(), **fields})
+    with open(out / SESSIONS, "a", encoding="utf-8") as f:
+        f.write(line + "\n")
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def read_sessions(out: Path) -> list[dict]:
+    """The lines of out/sessions.jsonl (unreadable lines skipped)."""
+    path = out / SESSIONS
+    if not path.is_file():
+        return []
+    rows = []
+    for line in path.read_text(encoding="utf-8").splitlines():
+        try:
+            rows.append(json.loads(line))
+        except ValueError:
+            continue
+    return rows
+
+
+def run_grid(specs: Sequence[RunSpec], store: RunStore, parallel: DictConfig, out: Path,
+             environment: dict | None = None) -> list[dict]:
     """Every run's runs.csv row, in the order of `specs`; runs not in the store are done now.
+    `environment` (code and package versions) goes into the session's start line.
 
     Raises:
         BenchError: a worker process died (finished runs are kept: run again to resume), or
@@ -134,12 +166,14 @@ def run_grid(specs: Sequence[RunSpec], store: RunStore, parallel: DictConfig, ou
         print(f"table2: {len(specs)} runs, {len(specs) - len(todo)} cached, {len(todo)} to do; "
               f"logs in {store.root}/<key>/run.log and {out / 'table2.log'}", file=sys.stderr, flush=True)
         if todo:
-            _execute(order_longest_first(todo), store, parallel, rows, glog)
+            note_session(out, "start", runs=len(specs), cached=len(specs) - len(todo), todo=len(todo),
+                         n_jobs=int(parallel.n_jobs), **(environment or {}))
+            _execute(order_longest_first(todo), store, parallel, rows, glog, out)
     return [rows[s.key] for s in specs]
 
 
 def _execute(todo: list[RunSpec], store: RunStore, parallel: DictConfig, rows: dict[str, dict],
-             glog: logging.Logger) -> None:
+             glog: logging.Logger, out: Path) -> None:
     from joblib.externals.loky.process_executor import TerminatedWorkerError
 
     token = f"{os.getpid()}-{uuid.uuid4().hex[:8]}"
@@ -174,6 +208,7 @@ def _execute(todo: list[RunSpec], store: RunStore, parallel: DictConfig, rows: d
                 f"({n_roll / elapsed if elapsed > 0 else 0:.2f} roll-outs/s with n_jobs={parallel.n_jobs})")
         glog.info(line)
         print(f"table2: {line}", file=sys.stderr, flush=True)
+        note_session(out, "end", executed=len(done), rollouts=n_roll, wall_s=round(elapsed, 1))
     missing = [s for s in todo if s.key not in rows]
     for s in missing:  # cannot happen with joblib's contract; never let a run vanish silently
         rows[s.key] = failed_row(s, "no result returned by the worker", 0.0)

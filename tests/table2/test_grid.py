@@ -17,6 +17,7 @@ import pytest
 from bench.table2.__main__ import run
 from bench.table2.aggregate import read_runs_csv
 from bench.table2.settings import PROJECT_DIR, load_settings
+from bench.table2.runner import read_sessions
 from bench.table2.store import COMPLETE, RunStore
 
 from .conftest import tiny_args
@@ -57,6 +58,13 @@ def test_every_file_and_one_row_per_run(tiny_grid):
     assert "COBYLA, K = 3" in md and "CCMA-ES, 2 runs with K = 3" in md
     report = (out / "report.md").read_text()
     assert "229.72" in report and "223.52" in report and "Feasibility" in report and "COBYLA" in report
+    # the compute history: one session that did the 6 runs, with the versions it ran with
+    sessions = [json.loads(line) for line in (out / "sessions.jsonl").read_text().splitlines()]
+    start, end = sessions[0], sessions[1]
+    assert start["event"] == "start" and start["todo"] == 6 and start["cached"] == 0
+    assert start["code_version"] == result["code_version"] and "mujoco" in start["packages"]
+    assert end["event"] == "end" and end["executed"] == 6 and end["rollouts"] == int(df.n_evaluations.sum())
+    assert "## Compute sessions" in report and start["code_version"] in report
 
 
 def test_second_run_recomputes_nothing(tiny_grid):
@@ -134,7 +142,11 @@ def test_kill_9_mid_grid_then_resume(tmp_path):
             os.killpg(proc.pid, signal.SIGKILL)
     finished = {p.parent.name: p.parent.stat().st_mtime_ns for p in store.root.glob("*/" + COMPLETE)}
     assert 1 <= len(finished) < len(inits)
+    assert [r["event"] for r in read_sessions(out)] == ["start"]  # killed: no end line
     run(load_settings(args))
+    events = [r["event"] for r in read_sessions(out)]
+    assert events == ["start", "start", "end"] and read_sessions(out)[1]["cached"] == len(finished)
+    assert "interrupted" in (out / "report.md").read_text()
     df = read_runs_csv(out / "runs.csv")
     assert sorted(df.init) == sorted(inits) and (df.status != "failed").all()
     assert (df.n_evaluations == KILL_BUDGET + 1).all()  # no run truncated by the kill
