@@ -17,7 +17,9 @@
   worker, as `make table2` runs them) and `projected_full_table2_h`, the wall time of the
   full paper grid at that rate (points near the start, which stand: an upper bound);
   `far_points`: the same for points at 0.1 of the range, CCMA-ES's first steps, which mostly
-  fall and end early (`simulated_fraction` of their control steps run); `peak_rss_mb_per_worker`.
+  fall and end early (`simulated_fraction` of their control steps run), and
+  `projected_full_table2_h_with_falls`, the grid with AGS's and CCMA-ES's roll-outs at that
+  rate (most of theirs fall) and COBYLA's at the near one; `peak_rss_mb_per_worker`.
 
 Writes outputs/bench/perf.json and prints a summary.
 """
@@ -165,14 +167,15 @@ def throughput(overrides: list[str], per_worker: int, spread: float) -> dict:
             "simulated_fraction": sum(r[3] for r in rows) / sum(r[4] for r in rows)}
 
 
-def grid_rollouts(n_feasible: int) -> int:
-    total = 0
-    for sets, seeds, budget in GRID.values():
+def grid_rollouts(n_feasible: int) -> dict[str, int]:
+    """Roll-outs of the paper's grid per optimizer."""
+    out = {}
+    for name, (sets, seeds, budget) in GRID.items():
         if sets is None:
-            total += n_feasible * seeds * budget + (12 - n_feasible) * seeds
+            out[name] = n_feasible * seeds * budget + (12 - n_feasible) * seeds
         else:
-            total += sets * seeds * budget
-    return total
+            out[name] = sets * seeds * budget
+    return out
 
 
 def main(argv: list[str]) -> int:
@@ -206,7 +209,12 @@ def main(argv: list[str]) -> int:
     states = sample_problems(problem, opts["samples"])
     tp = throughput(overrides, opts["grid_rollouts"], 0.01)
     far = throughput(overrides, opts["grid_rollouts"], 0.1)
-    total = grid_rollouts(opts["feasible_starts"])
+    per_optimizer = grid_rollouts(opts["feasible_starts"])
+    total = sum(per_optimizer.values())
+    # The global searchers mostly visit points that fall (QUICK grid: 99.5 % of AGS's and 92 % of
+    # CCMA-ES's roll-outs): charge theirs at the far-point rate, COBYLA's at the near one.
+    mixed_s = sum(n / (far["rollouts_per_s"] if name in ("ags", "ccmaes") else tp["rollouts_per_s"])
+                  for name, n in per_optimizer.items())
     perf = {
         "init": opts["init"],
         "overrides": overrides,
@@ -223,6 +231,7 @@ def main(argv: list[str]) -> int:
         **tp,
         "full_table2_rollouts": total,
         "projected_full_table2_h": total / tp["rollouts_per_s"] / 3600,
+        "projected_full_table2_h_with_falls": mixed_s / 3600,
         "far_points": {"spread": 0.1, "rollouts_per_s": far["rollouts_per_s"],
                        "simulated_fraction": far["simulated_fraction"]},
         "rollout_wall_s_all": walls,
@@ -248,7 +257,8 @@ def main(argv: list[str]) -> int:
           f"(peak RSS {tp['peak_rss_mb_per_worker']:.0f} MB each); full Table II grid "
           f"({total} roll-outs) projected at {perf['projected_full_table2_h']:.1f} h")
     print(f"points at 0.1 of the range (CCMA-ES's first steps): {far['rollouts_per_s']:.2f} roll-outs/s, "
-          f"{far['simulated_fraction']:.0%} of their control steps simulated (falls end early)")
+          f"{far['simulated_fraction']:.0%} of their control steps simulated (falls end early); full grid with "
+          f"AGS and CCMA-ES at that rate: {perf['projected_full_table2_h_with_falls']:.1f} h")
     print(f"wrote {out / 'perf.json'}")
     return 0
 

@@ -1,0 +1,25 @@
+"""`make bench` (bench.perf) on a tiny budget: it runs on the real stack and writes every field
+issue users read from perf.json. Timings themselves are not tested (a benchmark, not a test)."""
+
+import json
+
+from bench import perf
+
+FIELDS = ("rollout_wall_s", "physics_floor_s", "ratio", "overhead_us_per_control_step", "breakdown_s", "solvers",
+          "peer", "rollouts_per_s", "projected_full_table2_h", "projected_full_table2_h_with_falls", "far_points",
+          "peak_rss_mb_per_worker")
+
+
+def test_perf_json_has_every_field(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert perf.main(["repeats=1", "samples=2", "grid_rollouts=1"]) == 0
+    data = json.loads((tmp_path / "outputs" / "bench" / "perf.json").read_text())
+    for key in FIELDS:
+        assert key in data, key
+    assert data["ratio"] == data["rollout_wall_s"] / data["physics_floor_s"] and data["ratio"] > 1
+    assert set(data["breakdown_s"]) == {"physics", "kinematics_and_jacobians", "qp", "bookkeeping"}
+    assert set(perf.SOLVERS) <= set(data["solvers"]) and data["solvers"]["daqp"]["max_deviation"] == 0.0
+    assert data["solvers"]["daqp_qpsolvers"]["max_deviation"] == 0.0  # the direct call is qpsolvers' call
+    assert data["physics_steps"] == 10 * data["control_steps"]
+    assert 0 < data["far_points"]["simulated_fraction"] <= 1
+    assert data["full_table2_rollouts"] == 12 * 2000 + 12 * 500 + 12 * 30 * 500
