@@ -407,6 +407,7 @@ def write_report(out: Path, df: pd.DataFrame, table: pd.DataFrame, store: RunSto
     lines += claim_convergence(df, store, str(grid.figures.convergence_init))
     lines += claim_torques(df, store, grid.figures)
     lines += claim_profile(df, store)
+    lines += budget_use(df, store, names)
     lines += differences(grid, df, paper, table)
     lines += compute_sessions(out)
     if notes:
@@ -415,6 +416,34 @@ def write_report(out: Path, df: pd.DataFrame, table: pd.DataFrame, store: RunSto
         lines += ["## Failed runs", ""] + [f"- {r.optimizer}/{r.init}/s{r.seed}: {r.reason} "
                                            f"(runs/.failed/{r.key}/run.log)" for r in failed.itertuples()] + [""]
     atomic_write_text(out / "report.md", "\n".join(lines))
+
+
+def budget_use(df: pd.DataFrame, store: RunStore, names: DictConfig) -> list[str]:
+    """Where each optimizer's roll-outs went (from every run's history.csv): feasible, fell
+    (a standing margin > 0: the roll-out ended early, see task.early_stop), or infeasible
+    otherwise (the box missed or not lifted), and the mean wall time per roll-out."""
+    rows = []
+    for opt in dict.fromkeys(df["optimizer"]):
+        n = feasible = fell = 0
+        wall = 0.0
+        for key in df[(df["optimizer"] == opt) & (df["status"] != FAILED)]["key"]:
+            h = pd.read_csv(store.run_dir(key) / "history.csv")
+            standing = [c for c in ("g_standing_height", "g_standing_tilt") if c in h]
+            n += len(h)
+            feasible += int(h["feasible"].sum())
+            fell += int((h[standing] > 0).any(axis=1).sum()) if standing else 0
+            wall += float(h["wall_s"].sum())
+        if n:
+            rows.append(f"| {names.get(opt, opt)} | {n} | {feasible / n:.1%} | {fell / n:.1%} | "
+                        f"{(n - feasible - fell) / n:.1%} | {wall / n:.3f} s |")
+    if not rows:
+        return []
+    return ["### Where the roll-outs went", "",
+            "Every roll-out of every run (x0 included): feasible; fell (a standing margin > 0: the root below "
+            "task.min_root_height or tilted past task.max_tilt; past task.early_stop's thresholds the roll-out "
+            "ends there); or infeasible otherwise (the box not reached or not lifted).", "",
+            "| optimizer | roll-outs | feasible | fell | other infeasible | wall per roll-out |",
+            "|---|---:|---:|---:|---:|---:|", *rows, ""]
 
 
 def compute_sessions(out: Path) -> list[str]:

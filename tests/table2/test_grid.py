@@ -65,6 +65,7 @@ def test_every_file_and_one_row_per_run(tiny_grid):
     assert start["code_version"] == result["code_version"] and "mujoco" in start["packages"]
     assert end["event"] == "end" and end["executed"] == 6 and end["rollouts"] == int(df.n_evaluations.sum())
     assert "## Compute sessions" in report and start["code_version"] in report
+    assert "### Where the roll-outs went" in report and "| COBYLA | " in report
 
 
 def test_second_run_recomputes_nothing(tiny_grid):
