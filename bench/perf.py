@@ -89,29 +89,34 @@ def sample_problems(problem, samples: int) -> list:
 
 
 def solver_table(problem, states: list) -> dict:
-    """Median seconds per cascade solve and largest |dq - dq_daqp| for each solver."""
+    """Median seconds per cascade solve and largest |dq - dq_daqp| for each solver. The solvers
+    take turns at every sampled state (round robin), so a change of the machine's load hits
+    them all alike instead of whichever ran last."""
     nv = problem.rollout.controller.model.nv
     damping = problem.rollout.controller.damping
-    reference, table = None, {}
-    for name in SOLVERS:
-        solver = instantiate(load_config([f"solver={name}"]).solver)
-        cascade = Cascade(nv, solver, regularization=damping)
-        times, sols, failures = [], [], 0
-        for _, levels, lb, ub, _ in states:
+    cascades = {name: Cascade(nv, instantiate(load_config([f"solver={name}"]).solver), regularization=damping)
+                for name in SOLVERS}
+    times = {name: [] for name in SOLVERS}
+    sols = {name: [] for name in SOLVERS}
+    failures = dict.fromkeys(SOLVERS, 0)
+    for _, levels, lb, ub, _ in states:
+        for name, cascade in cascades.items():
             t0 = time.perf_counter()
             try:
-                sols.append(cascade.solve(levels, lb=lb, ub=ub))
+                x = cascade.solve(levels, lb=lb, ub=ub)
             except QPError:
-                failures += 1
-                sols.append(np.full(nv, np.nan))
-            times.append(time.perf_counter() - t0)
-        sols = np.array(sols)
-        if reference is None:
-            reference = sols
-        ok = ~np.isnan(sols).any(axis=1)
-        table[name] = {"us_per_step": statistics.median(times) * 1e6,
-                       "max_deviation": float(np.abs(sols[ok] - reference[ok]).max()) if ok.any() else None,
-                       "failures": failures, "samples": len(states)}
+                failures[name] += 1
+                x = np.full(nv, np.nan)
+            times[name].append(time.perf_counter() - t0)
+            sols[name].append(x)
+    reference = np.array(sols[SOLVERS[0]])
+    table = {}
+    for name in SOLVERS:
+        x = np.array(sols[name])
+        ok = ~(np.isnan(x).any(axis=1) | np.isnan(reference).any(axis=1))
+        table[name] = {"us_per_step": statistics.median(times[name]) * 1e6,
+                       "max_deviation": float(np.abs(x[ok] - reference[ok]).max()) if ok.any() else None,
+                       "failures": failures[name], "samples": len(states)}
     return table
 
 
