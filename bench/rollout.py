@@ -138,6 +138,7 @@ class Rollout:
         torque = np.zeros((n_steps, nj))
         limit_torque = np.zeros((n_steps, nj))
         ctrl = np.zeros((n_steps, m.nu))
+        sensor_sum = np.zeros(m.nsensordata)
         grasp_step = None
         failure = stopped = None
         stop = self.early_stop
@@ -161,12 +162,16 @@ class Rollout:
             d.ctrl[:] = q_ref
             ctrl[k] = q_ref
             t0 = time.perf_counter() if timings is not None else 0.0
+            # Period means over the physics substeps. The whole sensor vector is summed and the
+            # limit sensors picked once per period: same sums, a fancy index less per substep.
+            force_sum = torque[k]
+            sensor_sum[:] = 0.0
             for _ in range(self.substeps):
                 mujoco.mj_step(m, d)
-                torque[k] += d.actuator_force
-                limit_torque[k] += d.sensordata[self.limit_sensor_adr]
-            torque[k] /= self.substeps
-            limit_torque[k] /= self.substeps
+                force_sum += d.actuator_force
+                sensor_sum += d.sensordata
+            force_sum /= self.substeps
+            limit_torque[k] = sensor_sum[self.limit_sensor_adr] / self.substeps
             if timings is not None:
                 timings["physics"] = timings.get("physics", 0.0) + time.perf_counter() - t0
             if not np.isfinite(d.qacc).all() or d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:

@@ -56,6 +56,7 @@ from typing import Protocol
 import numpy as np
 from scipy.optimize import nnls
 
+from bench.controller.cascade_kernels import advance, level_setup
 from bench.errors import BenchError
 
 CLOSED_FORM = "closed-form"
@@ -67,8 +68,8 @@ SKIPPED = "skipped"
 def check_level(owner: str, k: int, A: np.ndarray, b: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Level k's (A, b) as float arrays of shapes (m, n) and (m,), finite, or a BenchError
     naming `owner` and the level."""
-    A = np.asarray(A, dtype=float)
-    b = np.asarray(b, dtype=float)
+    A = np.ascontiguousarray(A, dtype=float)  # the compiled kernels take C-ordered arrays
+    b = np.ascontiguousarray(b, dtype=float)
     if A.ndim != 2 or A.shape[1] != n or b.shape != (A.shape[0],):
         raise BenchError(
             f"{owner} level {k}: expected A of shape (m, {n}) and b of shape (m,), got {A.shape} and {b.shape}"
@@ -177,6 +178,7 @@ class Cascade:
         self.feasibility_tol = float(feasibility_tol)
         self.kkt_tol = float(kkt_tol)
         self.active_set_iter = int(active_set_iter)
+        self._no_basis = np.zeros((n, 0))  # N's placeholder at the first level (unused there)
         self._box_cache: dict[str, tuple] = {}
         self._stacked: tuple = (None, None, None)
         self.last_paths: tuple[str, ...] = ()
@@ -235,39 +237,13 @@ class Cascade:
 
         ``N`` None means no level was solved yet: x = 0 and every direction is free.
         """
-        eps, tol = self.regularization, self.feasibility_tol
+        tol = self.feasibility_tol
         first = N is None
-        AN = A if first else A @ N
-        # Vt must span all of span(N) (the level's directions and its null space); U only
-        # needs its first min(m, n) columns, so the full U of a tall level is not computed.
-        U, s, Vt = np.linalg.svd(AN, full_matrices=AN.shape[0] < AN.shape[1])
-        B = Vt.T if first else N @ Vt.T  # span(N), ordered: the level's directions, its null
-        m = s.size
-        # x_new = x + B (d ∘ u) makes the level's Hessian the identity in u:
-        # ‖A x_new − b‖² + ε‖x_new‖² = ‖u‖² + 2 qᵀu + const.
-        d = np.full(B.shape[1], 1.0 / np.sqrt(eps))
-        d[:m] = 1.0 / np.sqrt(s * s + eps)
-        if first:
-            g = np.zeros(B.shape[1])
-            g[:m] = s * (U.T[:m] @ b)
-        else:
-            g = -eps * (B.T @ x)
-            g[:m] += s * (U.T[:m] @ (b - A @ x))
-        q = -d * g
-
-        CB = C @ B
-        if first:
-            Cu, hu = CB * d, e
-        else:
-            # Rows N has zeroed are constants of u, satisfied by the higher levels' solution.
-            live = np.einsum("ij,ij->i", CB, CB) > (self.rank_tol * row_norms) ** 2
-            Cu = CB[live] * d
-            # Clipped at 0: u = 0 (the higher levels' solution) stays feasible although their
-            # solver may have left an active row violated by its tolerance.
-            hu = np.maximum(e[live] - C[live] @ x, 0.0)
-
+        B, d, q, Cu, hu, rank, feasible = level_setup(
+            A, b, x, self._no_basis if first else N, first, C, e, row_norms,
+            self.regularization, self.rank_tol, tol)
         u, path = None, QP
-        if self.closed_form and not np.any(Cu @ q < -(hu + tol)):  # −q is feasible
+        if self.closed_form and feasible:
             u, path = -q, CLOSED_FORM
         if u is None:
             u = self.solver.solve(np.eye(q.size), q, Cu, hu, None, None, None, None, None)
@@ -279,10 +255,8 @@ class Cascade:
                 f"QP solver {self.solver_name!r} found no solution at level {k} "
                 "(infeasible constraints or solver failure)"
             )
-        if last:
-            return x + B @ (d * u), None, path
-        rank = int(np.count_nonzero(s > self.rank_tol * s[0])) if m and s[0] > 0 else 0
-        return x + B @ (d * u), B[:, rank:], path
+        x, N = advance(x, B, d, u, rank)
+        return x, (None if last else N), path
 
     def _active_set(
         self, q: np.ndarray, Cu: np.ndarray, hu: np.ndarray, working: np.ndarray
