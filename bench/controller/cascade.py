@@ -179,8 +179,7 @@ class Cascade:
         self.kkt_tol = float(kkt_tol)
         self.active_set_iter = int(active_set_iter)
         self._no_basis = np.zeros((n, 0))  # N's placeholder at the first level (unused there)
-        self._box_cache: dict[str, tuple] = {}
-        self._stacked: tuple = (None, None, None)
+        self._box: tuple = (None,)  # (key, ub indices, lb indices, rows, row norms), see _box_rows
         self.last_paths: tuple[str, ...] = ()
         """How each level of the last `solve` went: "closed-form", "qp", "active-set", "skipped"."""
 
@@ -326,36 +325,35 @@ class Cascade:
             rows.append(G[~zero])
             rhs.append(h[~zero])
             norms.append(g_norms[~zero])
-        for name, v, sign in (("ub", ub, 1.0), ("lb", lb, -1.0)):
-            if v is None:
-                continue
-            v = np.asarray(v, dtype=float)
-            if v.shape != (n,) or np.isnan(v).any():
-                raise BenchError(
-                    f"cascade: {name} must have shape ({n},) without NaN, got {v.shape}"
-                )
-            finite = np.isfinite(v)
-            idx, block, ones = self._box_rows(name, finite, sign)
+        if lb is not None or ub is not None:
+            bound = {}
+            for name, v, missing in (("ub", ub, np.inf), ("lb", lb, -np.inf)):
+                v = np.full(n, missing) if v is None else np.asarray(v, dtype=float)
+                if v.shape != (n,) or np.isnan(v).any():
+                    raise BenchError(
+                        f"cascade: {name} must have shape ({n},) without NaN, got {v.shape}"
+                    )
+                bound[name] = v
+            i_ub, i_lb, block, ones = self._box_rows(np.isfinite(bound["ub"]), np.isfinite(bound["lb"]))
+            box_rhs = np.concatenate([bound["ub"][i_ub], -bound["lb"][i_lb]])
+            if not rows:  # box only (the controller's case): the cached rows as they are
+                return block, box_rhs, ones
             rows.append(block)
-            rhs.append(sign * v[idx])
+            rhs.append(box_rhs)
             norms.append(ones)
         if not rows:
             return np.zeros((0, n)), np.zeros(0), np.zeros(0)
-        if len(rows) == 2 and G is None:  # box only (the controller's case): stacked once
-            key = (self._box_cache["ub"][0], self._box_cache["lb"][0])
-            if self._stacked[0] != key:
-                self._stacked = (key, np.vstack(rows), np.concatenate(norms))
-            return self._stacked[1], np.concatenate(rhs), self._stacked[2]
         return np.vstack(rows), np.concatenate(rhs), np.concatenate(norms)
 
-    def _box_rows(self, name: str, finite: np.ndarray, sign: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The ±unit rows of a bound's finite entries: (indices, rows, row norms), kept while
-        the pattern of finite entries does not change (the controller's never does)."""
-        key = (name, finite.tobytes())
-        cached = self._box_cache.get(name)
-        if cached is None or cached[0] != key:
-            idx = np.flatnonzero(finite)
-            block = np.zeros((idx.size, self.n))
-            block[np.arange(idx.size), idx] = sign
-            cached = self._box_cache[name] = (key, idx, block, np.ones(idx.size))
-        return cached[1], cached[2], cached[3]
+    def _box_rows(self, ub_finite: np.ndarray, lb_finite: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The rows x_j ≤ ub_j then −x_j ≤ −lb_j of the finite bound entries: (ub indices, lb
+        indices, rows, row norms), kept while the pattern of finite entries does not change
+        (the controller's never does)."""
+        key = (ub_finite.tobytes(), lb_finite.tobytes())
+        if self._box[0] != key:
+            i_ub, i_lb = np.flatnonzero(ub_finite), np.flatnonzero(lb_finite)
+            block = np.zeros((i_ub.size + i_lb.size, self.n))
+            block[np.arange(i_ub.size), i_ub] = 1.0
+            block[i_ub.size + np.arange(i_lb.size), i_lb] = -1.0
+            self._box = (key, i_ub, i_lb, block, np.ones(block.shape[0]))
+        return self._box[1:]

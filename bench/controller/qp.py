@@ -68,9 +68,7 @@ class QpsolversSolver:
     ) -> np.ndarray | None:
         """The minimizer (shape (n,)), or None if the backend reports no solution."""
         n = q.shape[0]
-        G, h = _finite_rows(G, h)
-        lb = None if lb is None or np.all(np.isneginf(lb)) else lb
-        ub = None if ub is None or np.all(np.isposinf(ub)) else ub
+        G, h, lb, ub = _bounding_only(G, h, lb, ub)
         if not self._native_box and (lb is not None or ub is not None):
             G, h = _box_as_rows(G, h, lb, ub, n)
             lb = ub = None
@@ -123,9 +121,7 @@ class DaqpSolver:
         """The minimizer (shape (n,)), or None if DAQP reports no solution. ``initvals`` is
         ignored (DAQP is not warm-started from a primal point)."""
         n = q.shape[0]
-        G, h = _finite_rows(G, h)
-        lb = None if lb is None or np.all(np.isneginf(lb)) else lb
-        ub = None if ub is None or np.all(np.isposinf(ub)) else ub
+        G, h, lb, ub = _bounding_only(G, h, lb, ub)
         ms = n if lb is not None or ub is not None else 0
         mi = 0 if G is None else G.shape[0]
         me = 0 if A is None else A.shape[0]
@@ -156,6 +152,17 @@ class DaqpSolver:
         if exitflag <= 0 or x is None or not np.all(np.isfinite(x)):
             return None
         return x
+
+
+def _bounding_only(
+    G: np.ndarray | None, h: np.ndarray | None, lb: np.ndarray | None, ub: np.ndarray | None
+) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+    """(G, h, lb, ub) without what bounds nothing: rows with h = +inf, and a bound vector that
+    is infinite everywhere (each becomes None)."""
+    G, h = _finite_rows(G, h)
+    lb = None if lb is None or np.all(np.isneginf(lb)) else lb
+    ub = None if ub is None or np.all(np.isposinf(ub)) else ub
+    return G, h, lb, ub
 
 
 def _finite_rows(
