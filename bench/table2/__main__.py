@@ -6,7 +6,7 @@ not yet in the cache, then write runs.csv, Table II, Figs. 5–9 and report.md i
     python -m bench.table2 'grid.inits=[r1,all]' grid.optimizers=[cobyla] controller=weighted
 
 Bad input ends with one line on stderr and exit status 2; a grid interrupted by a dead worker
-ends with status 1 (run the same command again to resume).
+ends with status 1, by Ctrl-C or SIGTERM with status 130 (run the same command again to resume).
 """
 
 from __future__ import annotations
@@ -77,6 +77,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     """CLI entry point; the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
     from bench.table2.runner import GridInterrupted
+
+    from bench.table2.worker import handle_stop_signals
+
+    # SIGTERM (kill, a scheduler's stop) ends the grid as Ctrl-C does: the runs in flight are
+    # dropped, finished ones kept, and the session's end line written.
+    handle_stop_signals()
 
     try:
         settings = load_settings(argv)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import time
+from datetime import datetime
 from pathlib import Path
 from typing import Sequence
 
@@ -447,7 +448,13 @@ def budget_use(df: pd.DataFrame, store: RunStore, names: DictConfig) -> list[str
 
 
 def compute_sessions(out: Path) -> list[str]:
-    """The grid's sessions (out/sessions.jsonl): when each started, what it did, how long."""
+    """The grid's sessions (out/sessions.jsonl): when each started, what it did, how long.
+
+    A session ended by a signal it could catch (Ctrl-C, SIGTERM) has an end line marked
+    interrupted; one killed outright (SIGKILL, a machine stop) has none, and what it finished
+    is read from out/table2.log instead: the runs logged between its start and the next
+    session's, its end the last of them.
+    """
     from bench.table2.runner import read_sessions
 
     sessions, current = [], None
@@ -458,20 +465,53 @@ def compute_sessions(out: Path) -> list[str]:
             sessions.append(current)
         elif row.get("event") == "end" and current is not None and current["end"] is None:
             current.update(end=row.get("time"), executed=row.get("executed"), rollouts=row.get("rollouts"),
-                           wall_s=row.get("wall_s"))
+                           wall_s=row.get("wall_s"), interrupted=bool(row.get("interrupted")))
     if not sessions:
         return []
+    finished = _logged_finishes(out)
     lines = ["## Compute sessions", "",
-             "Each invocation that had runs to do (out/sessions.jsonl); a session without an end was "
-             "interrupted (its finished runs are kept, see table2.log).", "",
+             "Each invocation that had runs to do (out/sessions.jsonl). An interrupted session keeps its "
+             "finished runs; for one killed without an end line, its finished runs and last finish come "
+             "from table2.log.", "",
              "| started | cached | to do | executed | roll-outs | wall | code version |", "|---|---:|---:|---:|---:|---:|---|"]
-    for s in sessions:
+    for i, s in enumerate(sessions):
         if s["end"] is None:
-            lines.append(f"| {s['start']} | {s['cached']} | {s['todo']} | interrupted | | | {s['code']} |")
+            begin = _parse_time(s["start"])
+            stop = _parse_time(sessions[i + 1]["start"]) if i + 1 < len(sessions) else None
+            mine = [t for t in finished if begin is not None and t >= begin and (stop is None or t < stop)]
+            until = f", last at {max(mine):%H:%M}; {(max(mine) - begin).total_seconds() / 3600:.2f} h" if mine else ""
+            lines.append(f"| {s['start']} | {s['cached']} | {s['todo']} | interrupted (killed): {len(mine)} runs "
+                         f"in table2.log{until} | | | {s['code']} |")
         else:
-            lines.append(f"| {s['start']} | {s['cached']} | {s['todo']} | {s['executed']} | {s['rollouts']} | "
+            mark = " (interrupted)" if s.get("interrupted") else ""
+            lines.append(f"| {s['start']} | {s['cached']} | {s['todo']} | {s['executed']}{mark} | {s['rollouts']} | "
                          f"{float(s['wall_s']) / 3600:.2f} h | {s['code']} |")
     return lines + [""]
+
+
+def _parse_time(stamp: str) -> datetime | None:
+    """A sessions.jsonl time (ISO 8601 with offset) as naive local time, as table2.log writes."""
+    try:
+        return datetime.strptime(stamp, "%Y-%m-%dT%H:%M:%S%z").astimezone().replace(tzinfo=None)
+    except (TypeError, ValueError):
+        return None
+
+
+def _logged_finishes(out: Path) -> list[datetime]:
+    """When each run logged in out/table2.log finished or failed (local time)."""
+    path = out / "table2.log"
+    if not path.is_file():
+        return []
+    times = []
+    for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
+        parts = line.split(" ", 3)
+        if len(parts) < 3 or parts[2] not in ("done", "FAILED"):
+            continue
+        try:
+            times.append(datetime.strptime(f"{parts[0]} {parts[1]}", "%Y-%m-%d %H:%M:%S,%f"))
+        except ValueError:
+            continue
+    return times
 
 
 def _codes(df: pd.DataFrame, store: RunStore) -> list[str]:

@@ -200,6 +200,7 @@ def _execute(todo: list[RunSpec], store: RunStore, parallel: DictConfig, rows: d
         raise GridInterrupted(f"a worker process died ({str(err).splitlines()[0]}); finished runs are kept: "
                               "run the same command again to do the rest") from None
     finally:
+        interrupted = sys.exc_info()[0] is not None  # leaving by an exception (Ctrl-C, SIGTERM, a dead worker)
         bar.close()
         done = [rows[s.key] for s in todo if s.key in rows]
         elapsed = time.perf_counter() - t0
@@ -208,7 +209,8 @@ def _execute(todo: list[RunSpec], store: RunStore, parallel: DictConfig, rows: d
                 f"({n_roll / elapsed if elapsed > 0 else 0:.2f} roll-outs/s with n_jobs={parallel.n_jobs})")
         glog.info(line)
         print(f"table2: {line}", file=sys.stderr, flush=True)
-        note_session(out, "end", executed=len(done), rollouts=n_roll, wall_s=round(elapsed, 1))
+        note_session(out, "end", executed=len(done), rollouts=n_roll, wall_s=round(elapsed, 1),
+                     **({"interrupted": True} if interrupted else {}))
     missing = [s for s in todo if s.key not in rows]
     for s in missing:  # cannot happen with joblib's contract; never let a run vanish silently
         rows[s.key] = failed_row(s, "no result returned by the worker", 0.0)

@@ -25,6 +25,7 @@ import math
 import os
 import shutil
 import signal
+import threading
 import time
 import traceback
 from dataclasses import dataclass
@@ -94,6 +95,36 @@ def _close(log: logging.Logger) -> None:
     for handler in list(log.handlers):
         handler.close()
         log.removeHandler(handler)
+
+
+_STOP: list[str] = []  # the signals that asked the grid process to stop (see `stop_on_signal`)
+
+
+def stop_on_signal(signum: int, frame: Any) -> None:
+    """The grid process's SIGINT and SIGTERM handler: note the stop, raise KeyboardInterrupt.
+
+    The note matters for runs done in the grid process itself (n_jobs=1): the interrupt may be
+    raised inside an optimizer's C callback, which can turn it into an ordinary end of the run
+    or into another exception. `execute` checks the note, so such a run is neither committed
+    nor made a failed row, and the grid stops.
+    """
+    _STOP.append(signal.Signals(signum).name)
+    raise KeyboardInterrupt(_STOP[-1])
+
+
+def handle_stop_signals() -> None:
+    """Install `stop_on_signal` for SIGINT and SIGTERM in the grid process (no stop noted yet)."""
+    _STOP.clear()
+    if threading.current_thread() is not threading.main_thread():
+        return  # signal handlers belong to the main thread (a grid run from a thread keeps Python's)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, stop_on_signal)
+
+
+def _stop_requested() -> None:
+    """Raise KeyboardInterrupt if this process was asked to stop during the run."""
+    if _STOP:
+        raise KeyboardInterrupt(_STOP[-1])
 
 
 def _abandon(staging: Path, log: logging.Logger, why: str) -> NoReturn:
@@ -194,6 +225,7 @@ def execute(task: RunTask) -> dict:
     log.info("run %s key=%s budget=%d code=%s pid=%d", spec.label, spec.key, spec.budget, spec.code_version, os.getpid())
     try:
         summary = _run(task, staging, log)
+        _stop_requested()  # the run may have been cut short by the interrupt: never commit it
         log.info("done: F_initial=%s F_best=%s feasible_best=%s I=%s status=%s in %d roll-outs, %.1f s",
                  summary["F_initial"], summary["F_best"], summary["feasible_best"], summary["improvement"],
                  summary["status"], summary["n_evaluations"], summary["wall_s"])
@@ -203,6 +235,7 @@ def execute(task: RunTask) -> dict:
                                          "finished": time.strftime("%Y-%m-%dT%H:%M:%S")})
         return row_of(store.result(spec.key), spec.key)
     except Exception as err:  # a run that raises is a failed row, never a crash of the grid
+        _stop_requested()  # unless the exception is an interrupt in disguise
         reason = f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}".strip()
         log.error("failed: %s\n%s", reason, traceback.format_exc())
         _close(log)

@@ -147,13 +147,52 @@ def test_kill_9_mid_grid_then_resume(tmp_path):
     run(load_settings(args))
     events = [r["event"] for r in read_sessions(out)]
     assert events == ["start", "start", "end"] and read_sessions(out)[1]["cached"] == len(finished)
-    assert "interrupted" in (out / "report.md").read_text()
+    # the killed session's finished runs are read back from table2.log
+    assert f"interrupted (killed): {len(finished)} runs in table2.log" in (out / "report.md").read_text()
     df = read_runs_csv(out / "runs.csv")
     assert sorted(df.init) == sorted(inits) and (df.status != "failed").all()
     assert (df.n_evaluations == KILL_BUDGET + 1).all()  # no run truncated by the kill
     for key, stamp in finished.items():
         assert (store.root / key).stat().st_mtime_ns == stamp  # finished before the kill: not recomputed
     assert not any(store.staging_root().iterdir())
+
+
+def test_sigterm_ends_the_session_like_ctrl_c(tmp_path):
+    """SIGTERM (a scheduler's stop) mid-grid: exit status 130, the finished runs kept, the
+    session's end line written and marked interrupted; the same command then does the rest."""
+    out = tmp_path / "out"
+    inits = ("r1", "r2")
+    args = tiny_args(out, inits=inits, optimizers=("cobyla",), budget=KILL_BUDGET,
+                     extra=("parallel.n_jobs=1", "parallel.progress_every=1"))
+    log = open(tmp_path / "stderr.txt", "w")
+    proc = subprocess.Popen([sys.executable, "-m", "bench.table2", *args], cwd=PROJECT_DIR,
+                            stdout=subprocess.DEVNULL, stderr=log)
+    store = RunStore(out / "runs")
+    deadline = time.time() + KILL_DEADLINE_S
+    try:
+        while time.time() < deadline:
+            complete = list(store.root.glob("*/" + COMPLETE)) if store.root.is_dir() else []
+            staging = list(store.staging_root().glob("*/progress")) if store.staging_root().is_dir() else []
+            if complete and staging:
+                break
+            assert proc.poll() is None, "the grid ended before it could be stopped"
+            time.sleep(0.2)
+        else:
+            pytest.fail("no finished run and run in progress within the deadline")
+        proc.send_signal(signal.SIGTERM)
+        rc = proc.wait(timeout=KILL_DEADLINE_S)
+        assert rc == 130, (tmp_path / "stderr.txt").read_text()[-3000:]
+    finally:
+        log.close()
+        if proc.poll() is None:
+            proc.kill()
+    finished = {p.parent.name for p in store.root.glob("*/" + COMPLETE)}
+    sessions = read_sessions(out)
+    assert [r["event"] for r in sessions] == ["start", "end"]
+    assert sessions[1]["interrupted"] is True and 1 <= sessions[1]["executed"] <= len(finished) < len(inits)
+    run(load_settings(args))
+    assert read_runs_csv(out / "runs.csv").init.tolist().count("r1") == 1
+    assert f"{sessions[1]['executed']} (interrupted)" in (out / "report.md").read_text()
 
 
 def test_a_run_that_raises_is_a_failed_row(tmp_path, monkeypatch):
