@@ -160,8 +160,8 @@ def _bounding_only(
     """(G, h, lb, ub) without what bounds nothing: rows with h = +inf, and a bound vector that
     is infinite everywhere (each becomes None)."""
     G, h = _finite_rows(G, h)
-    lb = None if lb is None or np.all(np.isneginf(lb)) else lb
-    ub = None if ub is None or np.all(np.isposinf(ub)) else ub
+    lb = None if lb is None or np.all(lb == -np.inf) else lb
+    ub = None if ub is None or np.all(ub == np.inf) else ub
     return G, h, lb, ub
 
 
@@ -171,7 +171,7 @@ def _finite_rows(
     """Drop the rows of G x ≤ h with h = +inf: they constrain nothing (no rows left: None)."""
     if G is None or h is None or G.shape[0] == 0:
         return None, None
-    keep = ~np.isposinf(h)
+    keep = h != np.inf
     if keep.all():
         return G, h
     if not keep.any():
