@@ -108,6 +108,18 @@ def _group_alive(pgid: int) -> bool:
     return True
 
 
+def _wait_for_one_done_one_running(store: RunStore, proc: subprocess.Popen, deadline: float) -> None:
+    """Wait until the grid has committed a run and has another in progress."""
+    while time.time() < deadline:
+        complete = list(store.root.glob("*/" + COMPLETE)) if store.root.is_dir() else []
+        staging = list(store.staging_root().glob("*/progress")) if store.staging_root().is_dir() else []
+        if complete and staging:
+            return
+        assert proc.poll() is None, "the grid ended before it could be stopped"
+        time.sleep(0.2)
+    pytest.fail("no finished run and run in progress within the deadline")
+
+
 def test_kill_9_mid_grid_then_resume(tmp_path):
     """``kill -9`` of the process that launched the grid (as of ``make``) mid-way: the grid dies
     with it (parallel.exit_with_parent) and its workers stop by themselves. Then the same
@@ -124,15 +136,7 @@ def test_kill_9_mid_grid_then_resume(tmp_path):
     store = RunStore(out / "runs")
     deadline = time.time() + KILL_DEADLINE_S
     try:
-        while time.time() < deadline:
-            complete = list(store.root.glob("*/" + COMPLETE)) if store.root.is_dir() else []
-            staging = list(store.staging_root().glob("*/progress")) if store.staging_root().is_dir() else []
-            if complete and staging:
-                break
-            assert proc.poll() is None, "the grid ended before it could be killed"
-            time.sleep(0.2)
-        else:
-            pytest.fail("no finished run and run in progress within the deadline")
+        _wait_for_one_done_one_running(store, proc, deadline)
         os.kill(proc.pid, signal.SIGKILL)  # the launcher only (make), not its process group
         proc.wait()
         while _group_alive(proc.pid) and time.time() < deadline:
@@ -170,15 +174,7 @@ def test_sigterm_ends_the_session_like_ctrl_c(tmp_path):
     store = RunStore(out / "runs")
     deadline = time.time() + KILL_DEADLINE_S
     try:
-        while time.time() < deadline:
-            complete = list(store.root.glob("*/" + COMPLETE)) if store.root.is_dir() else []
-            staging = list(store.staging_root().glob("*/progress")) if store.staging_root().is_dir() else []
-            if complete and staging:
-                break
-            assert proc.poll() is None, "the grid ended before it could be stopped"
-            time.sleep(0.2)
-        else:
-            pytest.fail("no finished run and run in progress within the deadline")
+        _wait_for_one_done_one_running(store, proc, deadline)
         proc.send_signal(signal.SIGTERM)
         rc = proc.wait(timeout=KILL_DEADLINE_S)
         assert rc == 130, (tmp_path / "stderr.txt").read_text()[-3000:]
