@@ -30,10 +30,12 @@ import mink
 import mujoco
 import numpy as np
 from hydra.utils import instantiate
+from numba import njit
 from omegaconf import DictConfig, OmegaConf
 
 from bench.controller.cascade import Cascade
 from bench.controller.stack import parse_stack
+from bench.controller.tasks import RowTask
 from bench.errors import BenchError
 
 
@@ -150,22 +152,37 @@ class HQPController(StackController):
             self.cascade = self.solver.hierarchy(self.model.nv, self.damping)
         else:
             self.cascade = Cascade(self.model.nv, self.solver, regularization=self.damping)
-        # Each level's (A, b) is preallocated; every task writes its rows into its own slice.
-        self._levels = []
-        for level in self.levels:
-            sizes = [len(t.cost) for t in level]
-            A, b = np.zeros((sum(sizes), self.model.nv)), np.zeros(sum(sizes))
-            edges = np.concatenate([[0], np.cumsum(sizes)])
-            parts = [(_row_writer(t), A[i:j], b[i:j]) for t, i, j in zip(level, edges[:-1], edges[1:])]
-            self._levels.append((A, b, parts))
+        # Every level's (A, b) is a row block of one preallocated stack. Each task fills its
+        # Jacobian and error rows into one source buffer, and one compiled call selects and
+        # weights them all (`gather_rows`). Costs and gains are read here, once.
+        for task in self.tasks:
+            if not isinstance(task, RowTask):
+                raise BenchError(f"task {getattr(task, 'name', task)!r}: the strict-priority controller needs a "
+                                 f"bench.controller.tasks.RowTask, got {type(task).__name__}")
+        nv = self.model.nv
+        n_rows = sum(len(t.cost) for t in self.tasks)
+        n_src = sum(t.n_source for t in self.tasks)
+        self._A, self._b = np.zeros((n_rows, nv)), np.zeros(n_rows)
+        self._src_jac, self._src_err = np.zeros((n_src, nv)), np.zeros(n_src)
+        self._fills, rows = [], []
+        src = 0
+        for task in self.tasks:
+            self._fills.append((task.fill, self._src_jac[src:src + task.n_source], self._src_err[src:src + task.n_source]))
+            rows.append(src + task.row_map)
+            src += task.n_source
+        self._rows = np.concatenate(rows)
+        self._scale = np.concatenate([t.cost for t in self.tasks])
+        self._rhs = np.concatenate([-t.gain * t.cost for t in self.tasks])
+        edges = np.cumsum([0] + [sum(len(t.cost) for t in level) for level in self.levels])
+        self._level_views = [(self._A[i:j], self._b[i:j]) for i, j in zip(edges[:-1], edges[1:])]
 
     def level_rows(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Every level's (A, b) at the current configuration and targets (the arrays are
         reused from step to step: copy them to keep them)."""
-        for _, _, parts in self._levels:
-            for write, A_rows, b_rows in parts:
-                write(self.configuration, A_rows, b_rows)
-        return [(A, b) for A, b, _ in self._levels]
+        for fill, jac, err in self._fills:
+            fill(self.configuration, jac, err)
+        gather_rows(self._src_jac, self._src_err, self._rows, self._scale, self._rhs, self._A, self._b)
+        return self._level_views
 
     def solve(self) -> np.ndarray:
         timing = self.timings is not None
@@ -207,16 +224,16 @@ class WeightedController(StackController):
         return dq
 
 
-def _row_writer(task: mink.Task):
-    """How a task fills its rows of a level: in place for bench's tasks, through mink's
-    residual for any other mink task (decided once, at bind, not at every step)."""
-    if hasattr(task, "write_rows"):
-        return task.write_rows
-
-    def write(configuration: mink.Configuration, A_rows: np.ndarray, b_rows: np.ndarray) -> None:
-        A_rows[:], b_rows[:], _ = task.compute_qp_residual(configuration)
-
-    return write
+@njit(cache=True)
+def gather_rows(src_jac, src_err, rows, scale, rhs, A, b):
+    """A[i] = scale[i] · src_jac[rows[i]] and b[i] = rhs[i] · src_err[rows[i]] for every row i.
+    Compiled: in NumPy, selecting and weighting each task's rows cost ~4 µs per task and
+    control step, in small calls."""
+    for i in range(rows.size):
+        r = rows[i]
+        for j in range(A.shape[1]):
+            A[i, j] = src_jac[r, j] * scale[i]
+        b[i] = src_err[r] * rhs[i]
 
 
 def _kinematic_copy(model: mujoco.MjModel) -> mujoco.MjModel:

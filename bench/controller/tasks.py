@@ -11,9 +11,10 @@ Why not mink's own FrameTask, ComTask and PostureTask: the paper's tasks are com
 world frame (waist Z, CoM X, hand X and Z) with the others held, while mink's FrameTask weighs
 errors per axis of the moving frame (a body twist) and its ComTask tracks all three CoM axes;
 and the strict cascade evaluates every task at every 10 ms step of ~10^5 roll-outs, where
-mink's general SE(3) machinery costs 25-40 us per task against a few here. So each task writes
-its weighted rows straight into the level's preallocated matrix (`write_rows`), from MuJoCo's
-own world-frame Jacobians (`mj_jacSite`, `mj_jacSubtreeCom`).
+mink's general SE(3) machinery costs 25-40 us per task against a few here. So each task fills
+its Jacobian and error rows straight into a preallocated buffer (`fill`), from MuJoCo's own
+world-frame Jacobians (`mj_jacSite`, `mj_jacSubtreeCom`); the strict-priority controller then
+selects and weights the rows of the whole stack in one compiled call.
 
 Orientation errors are the rotation vector of R R*^T in the world frame, with the world angular
 Jacobian: exact to first order in the error, which for the held frames here (feet, root) stays
@@ -45,38 +46,49 @@ def _axes(axes: Sequence[str], key: str) -> np.ndarray:
 
 
 class RowTask(mink.Task):
-    """A task that writes its weighted rows in place. Subclasses set `k` (rows) in `bind` and
-    implement `_error_and_jacobian(configuration, jac)`: the error (k,) and the Jacobian,
-    written into `jac` (k, nv)."""
+    """A task whose rows are selected and weighted from the Jacobian and error rows it fills.
+
+    Subclasses call `_allocate(model, n_source, row_map)` in `bind` (``row_map``: which of the
+    n_source rows they fill are task rows, e.g. the axes of a position) and implement
+    `fill(configuration, jac, err)`: the Jacobian rows (n_source, nv) and errors (n_source,)
+    written into the given buffers, world frame, metres and radians. A task row
+    r is then ``cost[r] * jac[row_map[r]]`` with right-hand side
+    ``-gain * cost[r] * err[row_map[r]]`` (mink's residual convention): `HQPController` forms
+    them for the whole stack in one compiled call (`gather_rows`), mink's `build_ik` through
+    `compute_jacobian` and `compute_error`.
+    """
 
     def __init__(self, name: str, cost: np.ndarray, gain: float):
         self.name = name
         super().__init__(cost=np.asarray(cost, dtype=float), gain=gain)
 
-    def _allocate(self, model: mujoco.MjModel) -> None:
-        self._jac = np.zeros((len(self.cost), model.nv))
+    def _allocate(self, model: mujoco.MjModel, n_source: int, row_map: np.ndarray) -> None:
+        self.row_map = np.asarray(row_map, dtype=np.int64)
+        self._src_jac = np.zeros((n_source, model.nv))
+        self._src_err = np.zeros(n_source)
 
-    def _bind_frame(self, model: mujoco.MjModel, sites: Mapping[str, str]) -> None:
-        """Resolve `self.frame` (a site role) and allocate the rows and a position Jacobian."""
+    @property
+    def n_source(self) -> int:
+        """Rows this task fills in the source buffers (≥ its task rows)."""
+        return self._src_err.size
+
+    def _bind_site(self, model: mujoco.MjModel, sites: Mapping[str, str]) -> int:
+        """The id of the site `self.frame` (a site role) names."""
         if self.frame not in sites:
             raise BenchError(f"task {self.name}.frame: unknown frame '{self.frame}' (known: {sorted(sites)})")
-        self.site_id = model.site(sites[self.frame]).id
-        self._allocate(model)
-        self._jacp = np.zeros((3, model.nv))
+        return model.site(sites[self.frame]).id
 
-    def write_rows(self, configuration: mink.Configuration, A: np.ndarray, b: np.ndarray) -> None:
-        """A = cost * J and b = -gain * cost * e, into the given (k, nv) and (k,) views."""
-        error = self._error_and_jacobian(configuration, A)
-        A *= self.cost[:, None]
-        np.multiply(error, -self.gain * self.cost, out=b)
+    def fill(self, configuration: mink.Configuration, jac: np.ndarray, err: np.ndarray) -> None:
+        raise NotImplementedError  # pragma: no cover - every task implements it
 
     # mink's interface (used by the weighted backend and by user code)
     def compute_error(self, configuration: mink.Configuration) -> np.ndarray:
-        return self._error_and_jacobian(configuration, self._jac).copy()
+        self.fill(configuration, self._src_jac, self._src_err)
+        return self._src_err[self.row_map]
 
     def compute_jacobian(self, configuration: mink.Configuration) -> np.ndarray:
-        self._error_and_jacobian(configuration, self._jac)
-        return self._jac.copy()
+        self.fill(configuration, self._src_jac, self._src_err)
+        return self._src_jac[self.row_map]
 
     def track(self, references: References, k: int) -> None:
         pass
@@ -115,15 +127,15 @@ class PositionTask(_Tracking, RowTask):
         RowTask.__init__(self, name, np.full(len(self.axes), float(cost)), gain)
 
     def bind(self, model: mujoco.MjModel, sites: Mapping[str, str]) -> None:
-        self._bind_frame(model, sites)
+        self.site_id = self._bind_site(model, sites)
+        self._allocate(model, 3, self.axes)  # x, y, z filled; the axes are the task's rows
 
     def reset(self, configuration: mink.Configuration) -> None:
         self.target = configuration.data.site_xpos[self.site_id].copy()
 
-    def _error_and_jacobian(self, configuration: mink.Configuration, jac: np.ndarray) -> np.ndarray:
-        mujoco.mj_jacSite(configuration.model, configuration.data, self._jacp, None, self.site_id)
-        jac[:] = self._jacp[self.axes]
-        return (configuration.data.site_xpos[self.site_id] - self.target)[self.axes]
+    def fill(self, configuration: mink.Configuration, jac: np.ndarray, err: np.ndarray) -> None:
+        mujoco.mj_jacSite(configuration.model, configuration.data, jac, None, self.site_id)
+        np.subtract(configuration.data.site_xpos[self.site_id], self.target, out=err)
 
 
 class ComTask(_Tracking, RowTask):
@@ -136,16 +148,14 @@ class ComTask(_Tracking, RowTask):
         RowTask.__init__(self, name, np.full(len(self.axes), float(cost)), gain)
 
     def bind(self, model: mujoco.MjModel, sites: Mapping[str, str]) -> None:
-        self._allocate(model)
-        self._jacc = np.zeros((3, model.nv))
+        self._allocate(model, 3, self.axes)
 
     def reset(self, configuration: mink.Configuration) -> None:
         self.target = configuration.data.subtree_com[1].copy()
 
-    def _error_and_jacobian(self, configuration: mink.Configuration, jac: np.ndarray) -> np.ndarray:
-        mujoco.mj_jacSubtreeCom(configuration.model, configuration.data, self._jacc, 1)
-        jac[:] = self._jacc[self.axes]
-        return (configuration.data.subtree_com[1] - self.target)[self.axes]
+    def fill(self, configuration: mink.Configuration, jac: np.ndarray, err: np.ndarray) -> None:
+        mujoco.mj_jacSubtreeCom(configuration.model, configuration.data, jac, 1)
+        np.subtract(configuration.data.subtree_com[1], self.target, out=err)
 
 
 class FrameTask(RowTask):
@@ -166,11 +176,12 @@ class FrameTask(RowTask):
         super().__init__(name, np.concatenate(costs), gain)
 
     def bind(self, model: mujoco.MjModel, sites: Mapping[str, str]) -> None:
-        self._bind_frame(model, sites)
-        self._jacr = np.zeros((3, model.nv))
+        self.site_id = self._bind_site(model, sites)
+        n = 3 * len(self._parts)
+        self._allocate(model, n, np.arange(n))
+        self._rows = {part: slice(3 * i, 3 * i + 3) for i, part in enumerate(self._parts)}
         self._quat = np.zeros(4)
         self._quat_err = np.zeros(4)
-        self._rot_err = np.zeros(3)
         self._target_inv = np.zeros(4)
 
     def reset(self, configuration: mink.Configuration) -> None:
@@ -179,22 +190,17 @@ class FrameTask(RowTask):
         mujoco.mju_mat2Quat(quat, configuration.data.site_xmat[self.site_id])
         mujoco.mju_negQuat(self._target_inv, quat)
 
-    def _error_and_jacobian(self, configuration: mink.Configuration, jac: np.ndarray) -> np.ndarray:
+    def fill(self, configuration: mink.Configuration, jac: np.ndarray, err: np.ndarray) -> None:
         data = configuration.data
-        mujoco.mj_jacSite(configuration.model, data, self._jacp, self._jacr, self.site_id)
-        errors, row = [], 0
-        for part in self._parts:
-            if part == "position":
-                jac[row:row + 3] = self._jacp
-                errors.append(data.site_xpos[self.site_id] - self.target_pos)
-            else:
-                jac[row:row + 3] = self._jacr
-                mujoco.mju_mat2Quat(self._quat, data.site_xmat[self.site_id])
-                mujoco.mju_mulQuat(self._quat_err, self._quat, self._target_inv)  # R R*^T
-                mujoco.mju_quat2Vel(self._rot_err, self._quat_err, 1.0)
-                errors.append(self._rot_err)
-            row += 3
-        return np.concatenate(errors) if len(errors) > 1 else errors[0].copy()
+        pos, ori = self._rows.get("position"), self._rows.get("orientation")
+        mujoco.mj_jacSite(configuration.model, data, None if pos is None else jac[pos],
+                          None if ori is None else jac[ori], self.site_id)
+        if pos is not None:
+            np.subtract(data.site_xpos[self.site_id], self.target_pos, out=err[pos])
+        if ori is not None:
+            mujoco.mju_mat2Quat(self._quat, data.site_xmat[self.site_id])
+            mujoco.mju_mulQuat(self._quat_err, self._quat, self._target_inv)  # R R*^T
+            mujoco.mju_quat2Vel(err[ori], self._quat_err, 1.0)
 
 
 class PostureTask(RowTask):
@@ -217,13 +223,13 @@ class PostureTask(RowTask):
                and (self.joints is None or names[j] in self.joints)]
         self._qadr = model.jnt_qposadr[ids]
         RowTask.__init__(self, self.name, np.full(len(ids), self._cost_value), self._gain)
-        self._allocate(model)
+        self._allocate(model, len(ids), np.arange(len(ids)))
         self._selection = np.zeros((len(ids), model.nv))
         self._selection[np.arange(len(ids)), model.jnt_dofadr[ids]] = 1.0
 
     def reset(self, configuration: mink.Configuration) -> None:
         self.target_q = configuration.q[self._qadr].copy()
 
-    def _error_and_jacobian(self, configuration: mink.Configuration, jac: np.ndarray) -> np.ndarray:
+    def fill(self, configuration: mink.Configuration, jac: np.ndarray, err: np.ndarray) -> None:
         jac[:] = self._selection
-        return configuration.q[self._qadr] - self.target_q
+        np.subtract(configuration.q[self._qadr], self.target_q, out=err)

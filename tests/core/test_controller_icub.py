@@ -59,3 +59,22 @@ def test_hqp_and_weighted_run_the_same_roll_out():
     # same references, different priority schemes: close, not identical, motions
     assert a.evaluation.f != b.evaluation.f
     assert np.abs(a.record.root_pos[:, 2] - b.record.root_pos[:, 2]).max() < 0.05
+
+
+def test_level_rows_are_each_tasks_mink_residual(problem_r1):
+    """The stack's rows, filled by each task and weighted in one compiled call, are exactly
+    what mink's own residual (cost ⊙ J, −gain · cost ⊙ e) gives task by task."""
+    ctl = problem_r1.rollout.controller
+    refs = problem_r1.references(problem_r1.x0)
+    ctl.reset(problem_r1.robot.qpos0)
+    for k in range(1, 60):
+        ctl.step(refs, k)
+    for task in ctl.tasks:
+        task.track(refs, 60)
+    levels = [(A.copy(), b.copy()) for A, b in ctl.level_rows()]
+    assert len(levels) == len(ctl.levels)
+    for (A, b), tasks in zip(levels, ctl.levels):
+        rows = [t.compute_qp_residual(ctl.configuration) for t in tasks]
+        np.testing.assert_allclose(A, np.vstack([a for a, _, _ in rows]), rtol=1e-15, atol=0)
+        np.testing.assert_allclose(b, np.concatenate([r for _, r, _ in rows]), rtol=1e-15, atol=0)
+        assert np.abs(b).max() > 0  # the tracked references pull: not a trivially zero level
