@@ -139,17 +139,20 @@ class Rollout:
         limit_torque = np.zeros((n_steps, nj))
         ctrl = np.zeros((n_steps, m.nu))
         sensor_sum = np.zeros(m.nsensordata)
+        force, sensors = d.actuator_force, d.sensordata  # views of MjData's arrays, live across mj_step
         grasp_step = None
         failure = stopped = None
         stop = self.early_stop
 
+        carried = [float(m.body_mass[self.payload_ids].sum())]  # kg; changes only at the grasp
+
         def measure(k: int) -> None:
             root_pos[k] = d.xpos[self.root_id]
-            tilt[k] = np.arccos(np.clip(d.xmat[self.root_id, 8], -1.0, 1.0))
+            tilt[k] = np.arccos(min(1.0, max(-1.0, d.xmat[self.root_id, 8])))
             com[k] = d.subtree_com[1]
             palms[k] = d.site_xpos[self.palm_ids]
             joint_pos[k] = d.qpos[self.joint_qpos]
-            payload[k] = m.body_mass[self.payload_ids].sum()
+            payload[k] = carried[0]
 
         measure(0)
         k_done = 0
@@ -168,8 +171,8 @@ class Rollout:
             sensor_sum[:] = 0.0
             for _ in range(self.substeps):
                 mujoco.mj_step(m, d)
-                force_sum += d.actuator_force
-                sensor_sum += d.sensordata
+                force_sum += force
+                sensor_sum += sensors
             force_sum /= self.substeps
             limit_torque[k] = sensor_sum[self.limit_sensor_adr] / self.substeps
             if timings is not None:
@@ -180,6 +183,7 @@ class Rollout:
             if grasp_step is None and self._in_grasp_region(d.site_xpos[self.palm_ids]):
                 grasp_step = k + 1
                 m.body_mass[self.payload_ids] = self.robot.payload_mass / len(self.payload_ids)
+                carried[0] = float(m.body_mass[self.payload_ids].sum())
             measure(k + 1)
             k_done = k + 1
             if stop is not None and (tilt[k_done] > stop.tilt or root_pos[k_done, 2] < stop.root_height):
