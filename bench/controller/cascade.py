@@ -65,16 +65,17 @@ ACTIVE_SET = "active-set"
 SKIPPED = "skipped"
 
 
-def check_level(owner: str, k: int, A: np.ndarray, b: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Level k's (A, b) as float arrays of shapes (m, n) and (m,), finite, or a BenchError
-    naming `owner` and the level."""
+def check_level(owner: str, k: int, A: np.ndarray, b: np.ndarray, n: int,
+                finite: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Level k's (A, b) as float arrays of shapes (m, n) and (m,), finite (unless ``finite`` is
+    False: the caller tests it), or a BenchError naming `owner` and the level."""
     A = np.ascontiguousarray(A, dtype=float)  # the compiled kernels take C-ordered arrays
     b = np.ascontiguousarray(b, dtype=float)
     if A.ndim != 2 or A.shape[1] != n or b.shape != (A.shape[0],):
         raise BenchError(
             f"{owner} level {k}: expected A of shape (m, {n}) and b of shape (m,), got {A.shape} and {b.shape}"
         )
-    if not (np.isfinite(A).all() and np.isfinite(b).all()):
+    if finite and not (np.isfinite(A).all() and np.isfinite(b).all()):
         raise BenchError(f"{owner} level {k}: A and b must be finite")
     return A, b
 
@@ -238,9 +239,11 @@ class Cascade:
         """
         tol = self.feasibility_tol
         first = N is None
-        B, d, q, Cu, hu, rank, feasible = level_setup(
+        B, d, q, Cu, hu, rank, feasible, finite = level_setup(
             A, b, x, self._no_basis if first else N, first, C, e, row_norms,
             self.regularization, self.rank_tol, tol)
+        if not finite:
+            raise BenchError(f"cascade level {k}: A and b must be finite")
         u, path = None, QP
         if self.closed_form and feasible:
             u, path = -q, CLOSED_FORM
@@ -289,7 +292,7 @@ class Cascade:
     # -- input checks -----------------------------------------------------------------------
 
     def _check_level(self, k: int, A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return check_level("cascade", k, A, b, self.n)
+        return check_level("cascade", k, A, b, self.n, finite=False)  # level_setup tests finiteness
 
     def _constraint_rows(
         self,

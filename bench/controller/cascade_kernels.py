@@ -34,12 +34,15 @@ def level_setup(A, b, x, N, first, C, e, row_norms, eps, rank_tol, tol):
         eps, rank_tol, tol: damping, relative rank tolerance, feasibility tolerance.
 
     Returns:
-        (B, d, q, Cu, hu, rank, feasible): B (n, r') spans the free directions ordered as the
+        (B, d, q, Cu, hu, rank, feasible, finite): finite False if A or b holds a NaN or an
+        infinity (then nothing else is computed: empty arrays). Otherwise B (n, r') spans the free directions ordered as the
         level's singular directions then its null space; d (r',) the scaling; Cu, hu the rows
         still live in span(N) (rows N has zeroed are constants, satisfied by x); rank the
         number of directions this level locks; feasible whether u = −q, the unconstrained
         minimizer, satisfies every row within ``tol`` (then it is the QP's solution too).
     """
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
+        return np.zeros((A.shape[1], 0)), np.zeros(0), np.zeros(0), np.zeros((0, 0)), np.zeros(0), 0, False, False
     if first:
         U, s, B = _first_level_svd(A)
     else:
@@ -77,7 +80,7 @@ def level_setup(A, b, x, N, first, C, e, row_norms, eps, rank_tol, tol):
     rank = 0
     if m > 0 and s[0] > 0:
         rank = int(np.count_nonzero(s > rank_tol * s[0]))
-    return B, d, q, Cu, hu, rank, feasible
+    return B, d, q, Cu, hu, rank, feasible, True
 
 
 @njit(cache=True)

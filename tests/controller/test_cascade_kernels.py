@@ -59,7 +59,8 @@ def test_compiled_levels_match_the_python_source(seed):
     for setup, step in ((level_setup, advance), (level_setup.py_func, advance.py_func)):
         x, N = np.zeros(n), np.zeros((n, 0))
         for k, (A, b) in enumerate(levels):
-            B, d, q, Cu, hu, rank, feasible = setup(A, b, x, N, k == 0, C, e, norms, EPS, RANK_TOL, TOL)
+            B, d, q, Cu, hu, rank, feasible, finite = setup(A, b, x, N, k == 0, C, e, norms, EPS, RANK_TOL, TOL)
+            assert finite
             assert Cu.shape[1] == q.size and hu.size == Cu.shape[0]
             u = -q if feasible else qpsolvers.solve_qp(np.eye(q.size), q, Cu, hu, solver="daqp")
             x, N = step(x, B, d, u, rank)
@@ -86,3 +87,20 @@ def test_cascade_with_untouched_columns_keeps_level_one(seed):
     x12 = cascade.solve([(A1, b1), (A2, b2)], lb=lb, ub=ub)
     assert np.abs(A1 @ x12 - A1 @ x1).max() < 1e-6  # level 1's task value is kept
     assert np.all(C @ x12 <= e + 1e-9)
+
+
+@pytest.mark.parametrize("level", [1, 2])
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_a_non_finite_level_is_a_bench_error_naming_it(level, bad):
+    """The compiled kernel tests finiteness (the cascade no longer does it before calling it):
+    a NaN or an infinity in A or b at any level is a BenchError naming that level."""
+    from bench.errors import BenchError
+
+    rng = np.random.default_rng(0)
+    n = 15
+    levels = [sparse_level(rng), sparse_level(rng, m=4, zero_cols=())]
+    for which in (0, 1):  # in A, then in b
+        broken = [(A.copy(), b.copy()) for A, b in levels]
+        broken[level - 1][which].flat[2] = bad
+        with pytest.raises(BenchError, match=f"cascade level {level}: A and b must be finite"):
+            Cascade(n, DaqpSolver(), regularization=EPS).solve(broken)
