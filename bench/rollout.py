@@ -204,4 +204,4 @@ class Rollout:
                       stopped=stopped, n_simulated=k_done)
 
     def _in_grasp_region(self, palms: np.ndarray) -> bool:
-        return bool(np.all(palms[:, 0] > self.region.x_min) and np.all(palms[:, 2] < self.region.z_max))
+        return bool((palms[:, 0] > self.region.x_min).all() and (palms[:, 2] < self.region.z_max).all())

@@ -82,7 +82,7 @@ class QpsolversSolver:
             )
         except qpsolvers.SolverError:
             return None
-        if x is None or x.shape != (n,) or not np.all(np.isfinite(x)):
+        if x is None or x.shape != (n,) or not np.isfinite(x).all():
             return None
         return x
 
@@ -149,7 +149,7 @@ class DaqpSolver:
             blower = lower
             M = G if mi else (A if me else np.zeros((0, n)))
         x, _, exitflag, _ = daqp.solve(P, q, M, upper, blower, sense, **self.options)
-        if exitflag <= 0 or x is None or not np.all(np.isfinite(x)):
+        if exitflag <= 0 or x is None or not np.isfinite(x).all():
             return None
         return x
 
@@ -160,8 +160,8 @@ def _bounding_only(
     """(G, h, lb, ub) without what bounds nothing: rows with h = +inf, and a bound vector that
     is infinite everywhere (each becomes None)."""
     G, h = _finite_rows(G, h)
-    lb = None if lb is None or np.all(lb == -np.inf) else lb
-    ub = None if ub is None or np.all(ub == np.inf) else ub
+    lb = None if lb is None or (lb == -np.inf).all() else lb
+    ub = None if ub is None or (ub == np.inf).all() else ub
     return G, h, lb, ub
 
 
