@@ -10,22 +10,33 @@ from bench.controller.cascade import Cascade
 SOLVERS = ["daqp", "quadprog", "proxqp", "clarabel", "osqp"]
 
 
-@pytest.fixture(scope="module")
-def mid_squat(problem_r1):
-    """The controller part-way down the r1 squat (limits and both levels active)."""
-    ctl = problem_r1.rollout.controller
-    refs = problem_r1.references(problem_r1.x0)
-    ctl.reset(problem_r1.robot.qpos0)
-    for k in range(1, 150):
-        ctl.step(refs, k)
+def controller_at(problem, k: int):
+    """The problem's controller after k - 1 control steps of its start, tracking instant k."""
+    ctl = problem.rollout.controller
+    refs = problem.references(problem.x0)
+    ctl.reset(problem.robot.qpos0)
+    for i in range(1, k):
+        ctl.step(refs, i)
     for task in ctl.tasks:
-        task.track(refs, 150)
+        task.track(refs, k)
+    return ctl
+
+
+def mink_levels(ctl) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Each level's (A, b) stacked from mink's own residual of its tasks."""
     levels = []
     for level in ctl.levels:
         rows = [t.compute_qp_residual(ctl.configuration) for t in level]
         levels.append((np.vstack([a for a, _, _ in rows]), np.concatenate([b for _, b, _ in rows])))
+    return levels
+
+
+@pytest.fixture(scope="module")
+def mid_squat(problem_r1):
+    """The controller part-way down the r1 squat (limits and both levels active)."""
+    ctl = controller_at(problem_r1, 150)
     G, h = ctl.inequalities()
-    return levels, G, h, ctl.model.nv
+    return mink_levels(ctl), G, h, ctl.model.nv
 
 
 @pytest.mark.parametrize("name", SOLVERS)
@@ -64,17 +75,11 @@ def test_hqp_and_weighted_run_the_same_roll_out():
 def test_level_rows_are_each_tasks_mink_residual(problem_r1):
     """The stack's rows, filled by each task and weighted in one compiled call, are exactly
     what mink's own residual (cost ⊙ J, −gain · cost ⊙ e) gives task by task."""
-    ctl = problem_r1.rollout.controller
-    refs = problem_r1.references(problem_r1.x0)
-    ctl.reset(problem_r1.robot.qpos0)
-    for k in range(1, 60):
-        ctl.step(refs, k)
-    for task in ctl.tasks:
-        task.track(refs, 60)
+    ctl = controller_at(problem_r1, 60)
     levels = [(A.copy(), b.copy()) for A, b in ctl.level_rows()]
-    assert len(levels) == len(ctl.levels)
-    for (A, b), tasks in zip(levels, ctl.levels):
-        rows = [t.compute_qp_residual(ctl.configuration) for t in tasks]
-        np.testing.assert_allclose(A, np.vstack([a for a, _, _ in rows]), rtol=1e-15, atol=0)
-        np.testing.assert_allclose(b, np.concatenate([r for _, r, _ in rows]), rtol=1e-15, atol=0)
+    reference = mink_levels(ctl)
+    assert len(levels) == len(reference) == len(ctl.levels)
+    for (A, b), (A_ref, b_ref) in zip(levels, reference):
+        np.testing.assert_allclose(A, A_ref, rtol=1e-15, atol=0)
+        np.testing.assert_allclose(b, b_ref, rtol=1e-15, atol=0)
         assert np.abs(b).max() > 0  # the tracked references pull: not a trivially zero level
