@@ -46,6 +46,10 @@ Robustness:
 Fast path: when the level's unconstrained minimizer (damped least squares, read off the same
 SVD) satisfies every constraint within ``feasibility_tol``, it is the constrained minimizer
 too (convex problem) and the QP is skipped.
+
+The per-level algebra (the SVD, the scaling, the live constraint rows, the closed-form test)
+is compiled, in `bench.controller.cascade_kernels`; this class keeps the control flow, the
+QP backend calls and the active-set re-solve.
 """
 
 from __future__ import annotations
