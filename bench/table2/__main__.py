@@ -31,7 +31,7 @@ def run(settings: Settings) -> dict:
     from bench.table2.report import write_report
     from bench.table2.runner import exit_with_parent, run_grid
     from bench.table2.store import RunStore
-    from bench.table2.version import code_version, package_versions
+    from bench.table2.version import code_version, git_state, package_versions
 
     cfg = settings.grid
     if bool(cfg.parallel.get("exit_with_parent", False)):
@@ -43,7 +43,7 @@ def run(settings: Settings) -> dict:
     store = RunStore(out / "runs")
     if bool(cfg.dry_run):
         return dry_run(specs, store)
-    environment = {"code_version": code, "python": sys.version.split()[0],
+    environment = {"code_version": code, "git": git_state(PROJECT_DIR), "python": sys.version.split()[0],
                    "packages": package_versions(cfg.store.packages)}
     rows = run_grid(specs, store, cfg.parallel, out, environment)
     df = runs_frame(rows)

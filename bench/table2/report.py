@@ -461,7 +461,7 @@ def compute_sessions(out: Path) -> list[str]:
     for row in read_sessions(out):
         if row.get("event") == "start":
             current = {"start": row.get("time", "?"), "todo": row.get("todo"), "cached": row.get("cached"),
-                       "code": row.get("code_version", "?"), "end": None}
+                       "code": row.get("code_version", "?"), "commit": _commit(row.get("git")), "end": None}
             sessions.append(current)
         elif row.get("event") == "end" and current is not None and current["end"] is None:
             current.update(end=row.get("time"), executed=row.get("executed"), rollouts=row.get("rollouts"),
@@ -473,7 +473,8 @@ def compute_sessions(out: Path) -> list[str]:
              "Each invocation that had runs to do (out/sessions.jsonl). An interrupted session keeps its "
              "finished runs; for one killed without an end line, its finished runs and last finish come "
              "from table2.log.", "",
-             "| started | cached | to do | executed | roll-outs | wall | code version |", "|---|---:|---:|---:|---:|---:|---|"]
+             "| started | cached | to do | executed | roll-outs | wall | code version | git commit |",
+             "|---|---:|---:|---:|---:|---:|---|---|"]
     for i, s in enumerate(sessions):
         if s["end"] is None:
             begin = _parse_time(s["start"])
@@ -481,12 +482,19 @@ def compute_sessions(out: Path) -> list[str]:
             mine = [t for t in finished if begin is not None and t >= begin and (stop is None or t < stop)]
             until = f", last at {max(mine):%H:%M}; {(max(mine) - begin).total_seconds() / 3600:.2f} h" if mine else ""
             lines.append(f"| {s['start']} | {s['cached']} | {s['todo']} | interrupted (killed): {len(mine)} runs "
-                         f"in table2.log{until} | | | {s['code']} |")
+                         f"in table2.log{until} | | | {s['code']} | {s['commit']} |")
         else:
             mark = " (interrupted)" if s.get("interrupted") else ""
             lines.append(f"| {s['start']} | {s['cached']} | {s['todo']} | {s['executed']}{mark} | {s['rollouts']} | "
-                         f"{float(s['wall_s']) / 3600:.2f} h | {s['code']} |")
+                         f"{float(s['wall_s']) / 3600:.2f} h | {s['code']} | {s['commit']} |")
     return lines + [""]
+
+
+def _commit(git: dict | None) -> str:
+    """A session's git commit, short, "+ changes" if the tree was dirty ("?" if not recorded)."""
+    if not git or git.get("commit") in (None, "unknown"):
+        return "?"
+    return str(git["commit"])[:12] + (" + changes" if git.get("dirty") else "")
 
 
 def _parse_time(stamp: str) -> datetime | None:

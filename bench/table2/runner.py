@@ -21,6 +21,7 @@ import json
 import logging
 import os
 import signal
+import subprocess
 import sys
 import threading
 import time
@@ -34,12 +35,13 @@ from tqdm import tqdm
 
 from bench.errors import BenchError
 from bench.table2.grid import RunSpec
-from bench.table2.store import RunStore
+from bench.table2.store import RunStore, atomic_write_text
 from bench.table2.worker import FAILED, RunTask, execute, failed_row, row_of
 
 class GridInterrupted(BenchError):
     """A worker process died: the grid stopped; finished runs are kept (run again to resume)."""
 SESSIONS = "sessions.jsonl"
+FREEZE = "environment-freeze-{code}.txt"  # one per code version: what rebuilds its environment
 LOCAL_BACKENDS = ("loky", "multiprocessing")  # workers are child processes of the grid process
 PR_SET_PDEATHSIG = 1  # prctl(2) option: signal this process when its parent dies
 
@@ -130,6 +132,18 @@ def note_session(out: Path, event: str, **fields) -> None:
         os.fsync(f.fileno())
 
 
+def write_freeze(out: Path, code: str) -> None:
+    """out/environment-freeze-<code version>.txt: every installed package's version (``pip
+    freeze``, bench itself excluded), to rebuild this environment with ``PIP_CONSTRAINT`` and
+    resume the grid at the same code version elsewhere. Best effort: without pip, nothing."""
+    try:
+        frozen = subprocess.run([sys.executable, "-m", "pip", "freeze", "--exclude-editable"], capture_output=True,
+                                text=True, timeout=120, check=True).stdout
+    except (OSError, subprocess.SubprocessError):
+        return
+    atomic_write_text(out / FREEZE.format(code=code), frozen)
+
+
 def read_sessions(out: Path) -> list[dict]:
     """The lines of out/sessions.jsonl (unreadable lines skipped)."""
     path = out / SESSIONS
@@ -168,6 +182,7 @@ def run_grid(specs: Sequence[RunSpec], store: RunStore, parallel: DictConfig, ou
         if todo:
             note_session(out, "start", runs=len(specs), cached=len(specs) - len(todo), todo=len(todo),
                          n_jobs=int(parallel.n_jobs), **(environment or {}))
+            write_freeze(out, str((environment or {}).get("code_version", "unknown")))
             _execute(order_longest_first(todo), store, parallel, rows, glog, out)
     return [rows[s.key] for s in specs]
 

@@ -9,6 +9,7 @@ that never changes a run), plus the versions of the installed packages in ``stor
 from __future__ import annotations
 
 import hashlib
+import subprocess
 from importlib import metadata
 from pathlib import Path
 from typing import Iterable
@@ -58,3 +59,17 @@ def code_version(root: Path, store: DictConfig) -> str:
     for name, version in sorted(package_versions(store.packages).items()):
         digest.update(f"{name}=={version}\n".encode())
     return digest.hexdigest()[:16]
+
+
+def git_state(root: Path) -> dict[str, object]:
+    """The git commit of the working tree at `root` and whether it has uncommitted changes
+    (``{"commit": "unknown"}`` outside a git checkout or without git): what to check out to
+    get the code a code version was computed from."""
+    try:
+        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                                text=True, timeout=10, check=True).stdout.strip()
+        status = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                                capture_output=True, text=True, timeout=10, check=True).stdout
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": "unknown"}
+    return {"commit": commit, "dirty": bool(status.strip())}

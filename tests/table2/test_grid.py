@@ -63,6 +63,11 @@ def test_every_file_and_one_row_per_run(tiny_grid):
     start, end = sessions[0], sessions[1]
     assert start["event"] == "start" and start["todo"] == 6 and start["cached"] == 0
     assert start["code_version"] == result["code_version"] and "mujoco" in start["packages"]
+    freeze = (out / f"environment-freeze-{start['code_version']}.txt").read_text()
+    assert "mujoco==" in freeze and "numpy==" in freeze  # what rebuilds this environment
+    if start["git"]["commit"] != "unknown":  # a git checkout (CI's clean clone is one): the commit to check out
+        assert len(start["git"]["commit"]) == 40 and isinstance(start["git"]["dirty"], bool)
+        assert start["git"]["commit"][:12] in report
     assert end["event"] == "end" and end["executed"] == 6 and end["rollouts"] == int(df.n_evaluations.sum())
     assert "## Compute sessions" in report and start["code_version"] in report
     assert "### Where the roll-outs went" in report and "| COBYLA | " in report
