@@ -144,7 +144,7 @@ class Rollout:
         failure = stopped = None
         stop = self.early_stop
 
-        carried = [float(m.body_mass[self.payload_ids].sum())]  # kg; changes only at the grasp
+        carried = float(m.body_mass[self.payload_ids].sum())  # kg; changes only at the grasp
 
         def measure(k: int) -> None:
             root_pos[k] = d.xpos[self.root_id]
@@ -152,7 +152,7 @@ class Rollout:
             com[k] = d.subtree_com[1]
             palms[k] = d.site_xpos[self.palm_ids]
             joint_pos[k] = d.qpos[self.joint_qpos]
-            payload[k] = carried[0]
+            payload[k] = carried
 
         measure(0)
         k_done = 0
@@ -183,7 +183,7 @@ class Rollout:
             if grasp_step is None and self._in_grasp_region(d.site_xpos[self.palm_ids]):
                 grasp_step = k + 1
                 m.body_mass[self.payload_ids] = self.robot.payload_mass / len(self.payload_ids)
-                carried[0] = float(m.body_mass[self.payload_ids].sum())
+                carried = float(m.body_mass[self.payload_ids].sum())
             measure(k + 1)
             k_done = k + 1
             if stop is not None and (tilt[k_done] > stop.tilt or root_pos[k_done, 2] < stop.root_height):

@@ -261,7 +261,8 @@ class Cascade:
                 f"QP solver {self.solver_name!r} found no solution at level {k} "
                 "(infeasible constraints or solver failure)"
             )
-        x, N = advance(x, B, d, u, rank)
+        # After the last level nothing needs the free directions: lock them all (N empty).
+        x, N = advance(x, B, d, u, B.shape[1] if last else rank)
         return x, (None if last else N), path
 
     def _active_set(

@@ -34,15 +34,17 @@ def level_setup(A, b, x, N, first, C, e, row_norms, eps, rank_tol, tol):
         eps, rank_tol, tol: damping, relative rank tolerance, feasibility tolerance.
 
     Returns:
-        (B, d, q, Cu, hu, rank, feasible, finite): finite False if A or b holds a NaN or an
-        infinity (then nothing else is computed: empty arrays). Otherwise B (n, r') spans the free directions ordered as the
-        level's singular directions then its null space; d (r',) the scaling; Cu, hu the rows
-        still live in span(N) (rows N has zeroed are constants, satisfied by x); rank the
-        number of directions this level locks; feasible whether u = −q, the unconstrained
-        minimizer, satisfies every row within ``tol`` (then it is the QP's solution too).
+        (B, d, q, Cu, hu, rank, feasible, finite). finite is False if A or b holds a NaN or an
+        infinity (then nothing else is computed: empty arrays). Otherwise B (n, r') spans the
+        free directions ordered as the level's singular directions then its null space; d (r',)
+        the scaling; Cu, hu the rows still live in span(N) (rows N has zeroed are constants,
+        satisfied by x); rank the number of directions this level locks; feasible whether
+        u = −q, the unconstrained minimizer, satisfies every row within ``tol`` (then it is
+        the QP's solution too).
     """
     if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
-        return np.zeros((A.shape[1], 0)), np.zeros(0), np.zeros(0), np.zeros((0, 0)), np.zeros(0), 0, False, False
+        empty = np.zeros(0)
+        return np.zeros((A.shape[1], 0)), empty, empty, np.zeros((0, 0)), empty, 0, False, False
     if first:
         U, s, B = _first_level_svd(A)
     else:
@@ -110,7 +112,6 @@ def _first_level_svd(A):
         return np.zeros((0, rows)).T, np.zeros(0), np.eye(n)  # U as LAPACK's: Fortran order
     AS = np.ascontiguousarray(A[:, cols])
     U, s, Vt = np.linalg.svd(AS, full_matrices=rows < cols.size)
-    m = s.size
     B = np.zeros((n, n))
     # Order: the level's directions (support), the support's own null directions, then the
     # untouched columns' unit vectors (all null).

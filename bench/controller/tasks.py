@@ -179,7 +179,8 @@ class FrameTask(RowTask):
         self.site_id = self._bind_site(model, sites)
         n = 3 * len(self._parts)
         self._allocate(model, n, np.arange(n))
-        self._rows = {part: slice(3 * i, 3 * i + 3) for i, part in enumerate(self._parts)}
+        rows = {part: slice(3 * i, 3 * i + 3) for i, part in enumerate(self._parts)}
+        self._pos_rows, self._ori_rows = rows.get("position"), rows.get("orientation")  # None: not held
         self._quat = np.zeros(4)
         self._quat_err = np.zeros(4)
         self._target_inv = np.zeros(4)
@@ -192,7 +193,7 @@ class FrameTask(RowTask):
 
     def fill(self, configuration: mink.Configuration, jac: np.ndarray, err: np.ndarray) -> None:
         data = configuration.data
-        pos, ori = self._rows.get("position"), self._rows.get("orientation")
+        pos, ori = self._pos_rows, self._ori_rows
         mujoco.mj_jacSite(configuration.model, data, None if pos is None else jac[pos],
                           None if ori is None else jac[ori], self.site_id)
         if pos is not None:
