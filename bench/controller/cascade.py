@@ -13,22 +13,25 @@ A_k x, so all of its optima share one A_k x: keeping the optimum ⟺ A_j x = A_j
 higher level j (the higher residuals stay exactly what they were).
 
 Design — null-space reparametrization rather than equality constraints. After a level the
-admissible set is x = x* + N z, N an orthonormal basis (from the SVD) of the null space of the
-stacked higher-level matrices, and the next level is a QP in z alone. Adding A_j x = A_j x_j*
-as equalities describes the same set but (1) degenerates as soon as the stacked A's are rank
-deficient (dependent rows in a level, or a lower task sharing directions with a higher one, as
-the CoM does with the feet): the equalities are then dependent and, after rounding, slightly
-inconsistent, which active-set solvers (daqp, quadprog) reject; (2) the QPs grow with every
-level, while here they shrink (iCub S1: 38 variables, then 38 − 19). A singular value below
-``rank_tol`` × the largest counts as zero; once the null space is empty, the remaining levels
-cannot move x and are skipped. Constraints become rows in z (box bounds included); rows that N
-has (numerically) zeroed are constants, already satisfied, and dropped.
+admissible set is x = x* + N z, N an orthonormal basis (from a QR, or an SVD) of the null
+space of the stacked higher-level matrices, and the next level is a QP in z alone. Adding
+A_j x = A_j x_j* as equalities describes the same set but (1) degenerates as soon as the
+stacked A's are rank deficient (dependent rows in a level, or a lower task sharing directions
+with a higher one, as the CoM does with the feet): the equalities are then dependent and,
+after rounding, slightly inconsistent, which active-set solvers (daqp, quadprog) reject; (2)
+the QPs grow with every level, while here they shrink (iCub S1: 38 variables, then 38 − 19).
+A singular value below ``rank_tol`` × the largest counts as zero; once the null space is
+empty, the remaining levels cannot move x and are skipped. Constraints become rows in z (box
+bounds included); rows that N has (numerically) zeroed are constants, already satisfied, and
+dropped.
 
-Each level's QP is posed in the level's own SVD coordinates, scaled so that its Hessian is the
-identity (z = V diag(1/√(σ² + ε)) u). The problem is unchanged, but the directions only the
-damping ε sees (curvature ε against σ² ≈ 1–40) no longer make the Hessian ill-conditioned,
-which is what limits first-order backends (osqp, proxqp) there: their x error is about
-tolerance / ε in those directions otherwise.
+Each level's QP is posed in coordinates where its Hessian is the identity:
+z = V diag(1/√(σ² + ε)) u with the SVD A N = U Σ Vᵀ, or the same whitening from a QR and a
+Cholesky factor, which cost a fraction of an SVD (`bench.controller.cascade_kernels`). The
+problem is unchanged, but the directions only the damping ε sees (curvature ε against
+σ² ≈ 1–40) no longer make the Hessian ill-conditioned, which is what limits first-order
+backends (osqp, proxqp) there: their x error is about tolerance / ε in those directions
+otherwise.
 
 Robustness:
 - ε > 0 makes every level strictly convex: the solution is unique, so all backends must agree.
@@ -44,10 +47,10 @@ Robustness:
   and λ ≥ 0 found by NNLS so dependent rows are fine); otherwise `QPError`.
 
 Fast path: when the level's unconstrained minimizer (damped least squares, read off the same
-SVD) satisfies every constraint within ``feasibility_tol``, it is the constrained minimizer
-too (convex problem) and the QP is skipped.
+factorization) satisfies every constraint within ``feasibility_tol``, it is the constrained
+minimizer too (convex problem) and the QP is skipped.
 
-The per-level algebra (the SVD, the scaling, the live constraint rows, the closed-form test)
+The per-level algebra (the factorization, the scaling, the live constraint rows, the closed-form test)
 is compiled, in `bench.controller.cascade_kernels`; this class keeps the control flow, the
 QP backend calls and the active-set re-solve.
 """
@@ -244,7 +247,7 @@ class Cascade:
         tol = self.feasibility_tol
         first = N is None
         B, d, q, Cu, hu, rank, feasible, finite = level_setup(
-            A, b, x, self._no_basis if first else N, first, C, e, row_norms,
+            A, b, x, self._no_basis if first else N, first, last, C, e, row_norms,
             self.regularization, self.rank_tol, tol)
         if not finite:
             raise BenchError(f"cascade level {k}: A and b must be finite")

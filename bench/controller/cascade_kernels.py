@@ -1,18 +1,20 @@
 """The cascade's per-level linear algebra, compiled with numba (see `bench.controller.cascade`).
 
-Why compiled: a level is one SVD and ~30 small array operations on matrices of at most 38
-columns. In NumPy each operation costs 1–3 µs of interpreter and dispatch overhead, more than
-its arithmetic; at three levels per 10 ms control step and ~10^5 roll-outs of 550 steps, that
-overhead was about half of the controller's time. Compiled, a level costs its SVD (LAPACK,
-as in NumPy) plus a few µs. The functions are plain NumPy code: with ``NUMBA_DISABLE_JIT=1``
-they run as Python, unchanged (``level_setup.py_func`` is that Python function).
+Why compiled: a level is one factorization and ~30 small array operations on matrices of at
+most 38 columns. In NumPy each operation costs 1–3 µs of interpreter and dispatch overhead,
+more than its arithmetic; at three levels per 10 ms control step and ~10^5 roll-outs of 550
+steps, that overhead was about half of the controller's time. Compiled, a level costs its
+factorization (LAPACK, as in NumPy: a QR or a Cholesky, the SVD only where those cannot tell
+the rank, see `_level_basis`) plus a few µs. The functions are plain NumPy code: with
+``NUMBA_DISABLE_JIT=1`` they run as Python, unchanged (``level_setup.py_func`` is that Python
+function).
 
 ``cache=True`` compiles once per machine and Python (~10 s) and keeps the machine code next
 to this file; ``fastmath`` stays off, so the arithmetic is IEEE's, as NumPy's.
 
 Notation as in `bench.controller.cascade`: a level (A, b) solved around x in span(N), the
-constraints C x ≤ e with row norms, ε the damping; u the level's variable in its scaled SVD
-coordinates, x_new = x + B (d ∘ u).
+constraints C x ≤ e with row norms, ε the damping; u the level's variable in coordinates where
+its Hessian is the identity, x_new = x + B (d ∘ u).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from numba import njit
 
 
 @njit(cache=True)
-def level_setup(A, b, x, N, first, C, e, row_norms, eps, rank_tol, tol):
+def level_setup(A, b, x, N, first, last, C, e, row_norms, eps, rank_tol, tol):
     """One level's QP in u: min ½‖u‖² + qᵀu s.t. Cu u ≤ hu.
 
     Args:
@@ -30,42 +32,28 @@ def level_setup(A, b, x, N, first, C, e, row_norms, eps, rank_tol, tol):
         x: the higher levels' solution (n,); zeros when ``first``.
         N: orthonormal basis (n, r) of the directions the higher levels left free (ignored
             when ``first``: every direction is free).
+        first, last: whether this is the hierarchy's first (x = 0, N = I) or last level
+            (nothing below needs its null space).
         C, e, row_norms: the constraint rows C x ≤ e, shapes (p, n), (p,), (p,).
         eps, rank_tol, tol: damping, relative rank tolerance, feasibility tolerance.
 
     Returns:
         (B, d, q, Cu, hu, rank, feasible, finite). finite is False if A or b holds a NaN or an
         infinity (then nothing else is computed: empty arrays). Otherwise B (n, r') spans the
-        free directions ordered as the level's singular directions then its null space; d (r',)
-        the scaling; Cu, hu the rows still live in span(N) (rows N has zeroed are constants,
-        satisfied by x); rank the number of directions this level locks; feasible whether
-        u = −q, the unconstrained minimizer, satisfies every row within ``tol`` (then it is
-        the QP's solution too).
+        free directions, the level's own first and its null space after them, scaled by d
+        (r',) so that the level's Hessian is the identity in u (see `_level_basis`); Cu, hu
+        the rows still live in span(N) (rows N has zeroed are constants, satisfied by x);
+        rank the number of directions this level locks (B[:, rank:] is an orthonormal basis
+        of the rest); feasible whether u = −q, the unconstrained minimizer, satisfies every
+        row within ``tol`` (then it is the QP's solution too).
     """
     if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
         empty = np.zeros(0)
         return np.zeros((A.shape[1], 0)), empty, empty, np.zeros((0, 0)), empty, 0, False, False
-    if first:
-        U, s, B = _first_level_svd(A)
-    else:
-        # Vt must span all of span(N) (the level's directions and its null space); U only
-        # needs its first min(rows, r) columns, so the full U of a tall level is not computed.
-        AN = A @ N
-        U, s, Vt = np.linalg.svd(AN, full_matrices=AN.shape[0] < AN.shape[1])
-        B = N @ Vt.T
-    free = B.shape[1]
-    m = s.size
+    B, d, rank = _level_basis(A, N, first, last, eps, rank_tol)
     # x_new = x + B (d ∘ u) makes the level's Hessian the identity in u:
-    # ‖A x_new − b‖² + ε‖x_new‖² = ‖u‖² + 2 qᵀu + const.
-    d = np.full(free, 1.0 / np.sqrt(eps))
-    d[:m] = 1.0 / np.sqrt(s * s + eps)
-    if first:
-        g = np.zeros(free)
-        g[:m] = s * (U.T @ b)
-    else:
-        g = -eps * (B.T @ x)
-        g[:m] += s * (U.T @ (b - A @ x))
-    q = -d * g
+    # ½‖A x_new − b‖² + ½ε‖x_new‖² = ½‖u‖² + qᵀu + const, q = d ∘ Bᵀ(Aᵀ(A x − b) + ε x).
+    q = d * (B.T @ (A.T @ (A @ x - b) + eps * x))
 
     CB = C @ B
     if first:
@@ -78,46 +66,115 @@ def level_setup(A, b, x, N, first, C, e, row_norms, eps, rank_tol, tol):
         # solver may have left an active row violated by its tolerance.
         hu = np.maximum(e[live] - C[live] @ x, 0.0)
     feasible = not np.any(Cu @ q < -(hu + tol))
-
-    rank = 0
-    if m > 0 and s[0] > 0:
-        rank = int(np.count_nonzero(s > rank_tol * s[0]))
     return B, d, q, Cu, hu, rank, feasible, True
+
+
+@njit(cache=True)
+def _level_basis(A, N, first, last, eps, rank_tol):
+    """(B, d, rank): a basis B of the free directions, whitening the level's Hessian
+    Bᵀ(AᵀA + εI)B = diag(1/d²) on span(N), and the number of directions the level locks.
+
+    Three factorizations of the same problem, the cheapest that applies (an SVD of the
+    level's 19 × 21 first block costs ~47 µs here, a QR ~9 and a Cholesky ~1):
+    - a tall last level (iCub's posture: 32 rows on 11 free directions): nothing below needs
+      its null space, so B = N L⁻ᵀ with L the Cholesky factor of Nᵀ(AᵀA + εI)N, d = 1;
+    - a wide level (fewer rows m than free directions k) of full row rank: (AN)ᵀ = Q₁R with
+      Q = [Q₁ Q₂] orthonormal; B = N [Q₁L⁻ᵀ, Q₂] with L Lᵀ = RRᵀ + εI, d = (1, 1/√ε); it
+      locks m directions and N Q₂ is the rest. Keeping the k − m directions only the damping
+      sees apart (not mixed by a k × k Cholesky factor) keeps first-order and interior-point
+      backends as accurate as with the SVD there;
+    - otherwise (a tall level, or |R_ii| below √rank_tol of the largest: numerically rank
+      deficient, where QR without pivoting cannot tell the rank) the SVD, which counts the
+      singular values above rank_tol × the largest.
+    The minimizer is the same whichever is used (ε > 0: unique); only rounding differs.
+
+    On the first level N = I, and the columns A never touches (iCub: the torso and arms, 17 of
+    38) are exact null directions, spanned by unit vectors: only the others are factorized.
+    """
+    n = A.shape[1]
+    if first:
+        support = np.zeros(n, dtype=np.bool_)
+        for i in range(A.shape[0]):
+            for j in range(n):
+                if A[i, j] != 0.0:
+                    support[j] = True
+        cols = np.nonzero(support)[0]
+        AN = np.ascontiguousarray(A[:, cols])
+    else:
+        cols = np.arange(0)
+        AN = A @ N
+    m, k = AN.shape
+    free = n if first else k
+    d = np.full(free, 1.0 / np.sqrt(eps))  # null directions: only the damping sees them
+    if k == 0:  # A = 0 on the first level: no direction is the level's, all are free
+        return np.eye(n), d, 0
+    if last and m >= k:
+        H = AN.T @ AN
+        for i in range(k):
+            H[i, i] += eps
+        d[:k] = 1.0
+        W = _right_solve_lower_t(np.eye(k), np.linalg.cholesky(H))  # L⁻ᵀ
+        return _embed(W, N, first, cols, n), d, k
+    if m < k:
+        M = np.zeros((k, k))
+        M[:, :m] = AN.T
+        Q, R = np.linalg.qr(M)
+        diag = np.abs(np.diag(R)[:m])
+        if diag.min() > np.sqrt(rank_tol) * diag.max():
+            R1 = np.ascontiguousarray(R[:m, :m])
+            RRt = R1 @ R1.T
+            for i in range(m):
+                RRt[i, i] += eps
+            W = Q.copy()
+            W[:, :m] = _right_solve_lower_t(np.ascontiguousarray(Q[:, :m]), np.linalg.cholesky(RRt))
+            d[:m] = 1.0
+            return _embed(W, N, first, cols, n), d, m
+    # The SVD: Vt must span all free directions (the level's and its null space); U only
+    # needs its first min(rows, k) columns, so the full U of a tall level is not computed.
+    _, s, Vt = np.linalg.svd(AN, full_matrices=m < k)
+    rank = 0
+    if s[0] > 0:
+        rank = int(np.count_nonzero(s > rank_tol * s[0]))
+    d[:s.size] = 1.0 / np.sqrt(s * s + eps)
+    return _embed(np.ascontiguousarray(Vt.T), N, first, cols, n), d, rank
+
+
+@njit(cache=True)
+def _embed(W, N, first, cols, n):
+    """The basis W (k, k) of the factorized coordinates as directions of R^n: N W, or on the
+    first level W's rows placed at `cols`, then unit vectors for the untouched columns."""
+    if not first:
+        return N @ W
+    k = cols.size
+    B = np.zeros((n, n))
+    touched = np.zeros(n, dtype=np.bool_)
+    for i in range(k):
+        touched[cols[i]] = True
+        for a in range(k):
+            B[cols[i], a] = W[i, a]
+    c = k
+    for j in range(n):
+        if not touched[j]:
+            B[j, c] = 1.0
+            c += 1
+    return B
+
+
+@njit(cache=True)
+def _right_solve_lower_t(Q, L):
+    """Q L⁻ᵀ for L lower triangular (k, k): row by row, L wᵀ = qᵀ by forward substitution
+    (numba has no solve_triangular; at k ≤ 21 the loops cost less than a LAPACK call)."""
+    W = np.empty_like(Q)
+    for r in range(Q.shape[0]):
+        for i in range(L.shape[0]):
+            acc = Q[r, i]
+            for j in range(i):
+                acc -= L[i, j] * W[r, j]
+            W[r, i] = acc / L[i, i]
+    return W
 
 
 @njit(cache=True)
 def advance(x, B, d, u, rank):
     """x + B (d ∘ u), and the basis B[:, rank:] of the directions left free (C-contiguous)."""
     return x + B @ (d * u), np.ascontiguousarray(B[:, rank:])
-
-
-@njit(cache=True)
-def _first_level_svd(A):
-    """SVD of the first level, A = U diag(s) Vᵀ, with V completed to an orthonormal basis B of
-    R^n (the level's m = min(rows, support) directions first, then its null space).
-
-    Only the columns where A has a nonzero take part: the others (iCub's first level, the
-    feet, head and waist, never touches the torso and arms: 17 of 38 columns) are exact null
-    directions, which unit vectors span. A 19 × 21 SVD instead of 19 × 38 halves the cost.
-    """
-    rows, n = A.shape
-    support = np.zeros(n, dtype=np.bool_)
-    for i in range(rows):
-        for j in range(n):
-            if A[i, j] != 0.0:
-                support[j] = True
-    cols = np.nonzero(support)[0]
-    zero = np.nonzero(~support)[0]
-    if cols.size == 0:  # A = 0: no direction is the level's, all are free
-        return np.zeros((0, rows)).T, np.zeros(0), np.eye(n)  # U as LAPACK's: Fortran order
-    AS = np.ascontiguousarray(A[:, cols])
-    U, s, Vt = np.linalg.svd(AS, full_matrices=rows < cols.size)
-    B = np.zeros((n, n))
-    # Order: the level's directions (support), the support's own null directions, then the
-    # untouched columns' unit vectors (all null).
-    for a in range(Vt.shape[0]):
-        for i in range(cols.size):
-            B[cols[i], a] = Vt[a, i]
-    for c in range(zero.size):
-        B[zero[c], Vt.shape[0] + c] = 1.0
-    return U, s, B

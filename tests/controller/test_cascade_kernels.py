@@ -1,9 +1,9 @@
 """The cascade's compiled per-level algebra (bench.controller.cascade_kernels), against NumPy.
 
 The kernels run compiled here (numba), as in every roll-out; `.py_func` is the same source run
-as Python with NumPy's LAPACK. SVD bases are unique only up to signs and rotations of equal
-singular values, so the comparisons use what is basis-free: singular values, the level's
-solution x and the projector onto the free directions N Nᵀ.
+as Python with NumPy's LAPACK. Bases are unique only up to signs and rotations, so the
+comparisons use what is basis-free: the whitened Hessian, the rank, the level's solution x
+and the projector onto the free directions N Nᵀ.
 """
 
 import numpy as np
@@ -11,7 +11,7 @@ import pytest
 import qpsolvers
 
 from bench.controller.cascade import Cascade
-from bench.controller.cascade_kernels import _first_level_svd, advance, level_setup
+from bench.controller.cascade_kernels import _level_basis, advance, level_setup
 from bench.controller.qp import DaqpSolver
 
 EPS, RANK_TOL, TOL = 1e-6, 1e-9, 1e-9
@@ -30,21 +30,54 @@ def box(n, bound=0.3, n_base=2):
     return np.vstack([eye, -eye]), np.full(2 * (n - n_base), bound), np.ones(2 * (n - n_base))
 
 
+def orthonormal_basis(rng, n, r):
+    return np.linalg.qr(rng.standard_normal((n, r)))[0]
+
+
+def level_cases(rng):
+    """(A, N, first, last) reaching each factorization of `_level_basis`."""
+    n = 15
+    N = orthonormal_basis(rng, n, 9)
+    deficient = rng.standard_normal((5, 2)) @ rng.standard_normal((2, n))  # rank 2 of 5 rows
+    return {
+        "first, wide: QR on the touched columns": (sparse_level(rng)[0], None, True, False),
+        "first and last, wide: QR": (sparse_level(rng)[0], None, True, True),
+        "wide in span(N): QR": (rng.standard_normal((4, n)), N, False, False),
+        "tall last in span(N): Cholesky": (rng.standard_normal((12, n)), N, False, True),
+        "first and last, tall: Cholesky": (sparse_level(rng, m=14)[0], None, True, True),
+        "tall, not last: SVD": (rng.standard_normal((12, n)), N, False, False),
+        "rank deficient: SVD": (deficient, N, False, False),
+        "rank deficient, first: SVD": (deficient, None, True, False),
+    }
+
+
+@pytest.mark.parametrize("case", list(level_cases(np.random.default_rng(0))))
 @pytest.mark.parametrize("seed", range(3))
-def test_first_level_svd_is_an_svd_with_a_completed_basis(seed):
-    A, _ = sparse_level(np.random.default_rng(seed))
-    U, s, B = _first_level_svd(A)
+def test_level_basis_whitens_the_level_and_spans_its_null_space(case, seed):
+    """Whichever factorization: B spans the free directions, B d whitens the level's Hessian,
+    `rank` is the level's rank in span(N) and B[:, rank:] an orthonormal basis of its null
+    space there (unless it is the last level, which locks everything anyway)."""
+    A, N, first, last = level_cases(np.random.default_rng(seed))[case]
     n = A.shape[1]
-    assert np.allclose(B.T @ B, np.eye(n), atol=1e-13)  # orthonormal basis of R^n
-    assert np.allclose(s, np.linalg.svd(A, compute_uv=False), atol=1e-12)
-    assert np.allclose(A @ B[:, : s.size], U * s, atol=1e-12)  # the level's directions
-    assert np.abs(A @ B[:, s.size:]).max() < 1e-12  # the rest is null
+    N_eff = np.eye(n) if first else N
+    B, d, rank = _level_basis(A, np.zeros((n, 0)) if first else N, first, last, EPS, RANK_TOL)
+    assert B.shape == (n, N_eff.shape[1]) and d.shape == (B.shape[1],)
+    assert np.allclose(N_eff @ (N_eff.T @ B), B, atol=1e-12)  # in span(N) ...
+    assert np.linalg.matrix_rank(B) == N_eff.shape[1]  # ... and all of it
+    Bd = B * d
+    H = Bd.T @ (A.T @ A + EPS * np.eye(n)) @ Bd
+    assert np.allclose(H, np.eye(B.shape[1]), atol=1e-8)
+    if not last:
+        assert rank == np.linalg.matrix_rank(A @ N_eff, tol=1e-9 * np.linalg.norm(A @ N_eff, 2))
+        free = B[:, rank:]
+        assert np.allclose(free.T @ free, np.eye(free.shape[1]), atol=1e-12)
+        assert np.abs(A @ free).max(initial=0.0) < 1e-10
 
 
-def test_first_level_svd_of_a_zero_level_frees_everything():
-    U, s, B = _first_level_svd(np.zeros((3, 5)))
-    assert s.size == 0 and U.shape == (3, 0)
-    assert np.array_equal(B, np.eye(5))
+def test_a_zero_first_level_frees_everything():
+    B, d, rank = _level_basis(np.zeros((3, 5)), np.zeros((5, 0)), True, False, EPS, RANK_TOL)
+    assert rank == 0 and np.array_equal(B, np.eye(5))
+    assert np.allclose(d, 1 / np.sqrt(EPS))
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -59,7 +92,8 @@ def test_compiled_levels_match_the_python_source(seed):
     for setup, step in ((level_setup, advance), (level_setup.py_func, advance.py_func)):
         x, N = np.zeros(n), np.zeros((n, 0))
         for k, (A, b) in enumerate(levels):
-            B, d, q, Cu, hu, rank, feasible, finite = setup(A, b, x, N, k == 0, C, e, norms, EPS, RANK_TOL, TOL)
+            B, d, q, Cu, hu, rank, feasible, finite = setup(A, b, x, N, k == 0, k == len(levels) - 1, C, e,
+                                                             norms, EPS, RANK_TOL, TOL)
             assert finite
             assert Cu.shape[1] == q.size and hu.size == Cu.shape[0]
             u = -q if feasible else qpsolvers.solve_qp(np.eye(q.size), q, Cu, hu, solver="daqp")
