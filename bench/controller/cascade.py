@@ -58,7 +58,7 @@ QP backend calls and the active-set re-solve.
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from scipy.optimize import nnls
@@ -85,6 +85,20 @@ def check_level(owner: str, k: int, A: np.ndarray, b: np.ndarray, n: int,
     if finite and not (np.isfinite(A).all() and np.isfinite(b).all()):
         raise BenchError(f"{owner} level {k}: A and b must be finite")
     return A, b
+
+
+class Rows(NamedTuple):
+    """The constraints as the kernels take them: general rows C x ≤ e (with their norms), then
+    the box rows sign_i · x[index_i] ≤ box_e_i (x_j ≤ ub_j: sign +1; −x_j ≤ −lb_j: sign −1).
+    The box rows are kept as indices: gathering rows of a basis costs a fraction of the
+    matrix product with their dense ±1 rows, and gives the same numbers."""
+
+    C: np.ndarray  # (p, n)
+    e: np.ndarray  # (p,)
+    row_norms: np.ndarray  # (p,)
+    box_index: np.ndarray  # (q,) int
+    box_sign: np.ndarray  # (q,) ±1.0
+    box_e: np.ndarray  # (q,)
 
 
 class QPError(BenchError):
@@ -187,7 +201,7 @@ class Cascade:
         self.kkt_tol = float(kkt_tol)
         self.active_set_iter = int(active_set_iter)
         self._no_basis = np.zeros((n, 0))  # N's placeholder at the first level (unused there)
-        self._box: tuple = (None,)  # (key, ub indices, lb indices, rows, row norms), see _box_rows
+        self._box: tuple = (None,)  # (key, index, sign, number of ub rows), see _box_rows
         self.last_paths: tuple[str, ...] = ()
         """How each level of the last `solve` went: "closed-form", "qp", "active-set", "skipped"."""
 
@@ -210,7 +224,7 @@ class Cascade:
         naming the solver and the level, when a level's QP has no solution. With no task rows
         at all, x = 0.
         """
-        C, e, row_norms = self._constraint_rows(G, h, lb, ub)
+        rows = self._constraint_rows(G, h, lb, ub)
         x = np.zeros(self.n)
         N: np.ndarray | None = None  # basis of the directions still free; None: all (x = 0)
         paths: list[str] = []
@@ -220,7 +234,7 @@ class Cascade:
             if A.shape[0] == 0 or (N is not None and N.shape[1] == 0):
                 paths.append(SKIPPED)
                 continue
-            x, N, path = self._level(k, A, b, x, N, C, e, row_norms, last=k == last)
+            x, N, path = self._level(k, A, b, x, N, rows, last=k == last)
             paths.append(path)
         self.last_paths = tuple(paths)
         return x
@@ -234,9 +248,7 @@ class Cascade:
         b: np.ndarray,
         x: np.ndarray,
         N: np.ndarray | None,
-        C: np.ndarray,
-        e: np.ndarray,
-        row_norms: np.ndarray,
+        rows: Rows,
         last: bool = False,
     ) -> tuple[np.ndarray, np.ndarray | None, str]:
         """Solve level k around x in span(N); return the new x, the new N (None after the
@@ -247,7 +259,7 @@ class Cascade:
         tol = self.feasibility_tol
         first = N is None
         B, d, q, Cu, hu, rank, feasible, finite = level_setup(
-            A, b, x, self._no_basis if first else N, first, last, C, e, row_norms,
+            A, b, x, self._no_basis if first else N, first, last, *rows,
             self.regularization, self.rank_tol, tol)
         if not finite:
             raise BenchError(f"cascade level {k}: A and b must be finite")
@@ -308,10 +320,10 @@ class Cascade:
         h: np.ndarray | None,
         lb: np.ndarray | None,
         ub: np.ndarray | None,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """G x ≤ h and the finite entries of lb ≤ x ≤ ub as rows C x ≤ e, with row norms."""
+    ) -> Rows:
+        """G x ≤ h (rows with their norms) and the finite entries of lb ≤ x ≤ ub (as box rows)."""
         n = self.n
-        rows, rhs, norms = [], [], []
+        C, e, norms = np.zeros((0, n)), np.zeros(0), np.zeros(0)
         if G is not None or h is not None:
             if G is None or h is None:
                 raise BenchError("cascade: G and h must be given together")
@@ -333,38 +345,26 @@ class Cascade:
                     f"QP solver {self.solver_name!r} not called at level 1: a zero row of G "
                     "has h < 0 (infeasible constraints)"
                 )
-            rows.append(G[~zero])
-            rhs.append(h[~zero])
-            norms.append(g_norms[~zero])
-        if lb is not None or ub is not None:
-            bound = {}
-            for name, v, missing in (("ub", ub, np.inf), ("lb", lb, -np.inf)):
-                v = np.full(n, missing) if v is None else np.asarray(v, dtype=float)
-                if v.shape != (n,) or np.isnan(v).any():
-                    raise BenchError(
-                        f"cascade: {name} must have shape ({n},) without NaN, got {v.shape}"
-                    )
-                bound[name] = v
-            i_ub, i_lb, block, ones = self._box_rows(np.isfinite(bound["ub"]), np.isfinite(bound["lb"]))
-            box_rhs = np.concatenate([bound["ub"][i_ub], -bound["lb"][i_lb]])
-            if not rows:  # box only (the controller's case): the cached rows as they are
-                return block, box_rhs, ones
-            rows.append(block)
-            rhs.append(box_rhs)
-            norms.append(ones)
-        if not rows:
-            return np.zeros((0, n)), np.zeros(0), np.zeros(0)
-        return np.vstack(rows), np.concatenate(rhs), np.concatenate(norms)
+            C, e, norms = np.ascontiguousarray(G[~zero]), h[~zero], g_norms[~zero]
+        if lb is None and ub is None:
+            return Rows(C, e, norms, *self._box_rows(np.zeros(n, bool), np.zeros(n, bool))[:2], np.zeros(0))
+        bound = {}
+        for name, v, missing in (("ub", ub, np.inf), ("lb", lb, -np.inf)):
+            v = np.full(n, missing) if v is None else np.asarray(v, dtype=float)
+            if v.shape != (n,) or np.isnan(v).any():
+                raise BenchError(f"cascade: {name} must have shape ({n},) without NaN, got {v.shape}")
+            bound[name] = v
+        index, sign, n_ub = self._box_rows(np.isfinite(bound["ub"]), np.isfinite(bound["lb"]))
+        box_e = np.concatenate([bound["ub"][index[:n_ub]], -bound["lb"][index[n_ub:]]])
+        return Rows(C, e, norms, index, sign, box_e)
 
-    def _box_rows(self, ub_finite: np.ndarray, lb_finite: np.ndarray) -> tuple[np.ndarray, ...]:
-        """The rows x_j ≤ ub_j then −x_j ≤ −lb_j of the finite bound entries: (ub indices, lb
-        indices, rows, row norms), kept while the pattern of finite entries does not change
-        (the controller's never does)."""
+    def _box_rows(self, ub_finite: np.ndarray, lb_finite: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+        """(index, sign, number of ub rows) of the box rows x_j ≤ ub_j (finite ub_j, sign +1),
+        then −x_j ≤ −lb_j (finite lb_j, sign −1); kept while the pattern of finite entries does not change (the
+        controller's never does)."""
         key = (ub_finite.tobytes(), lb_finite.tobytes())
         if self._box[0] != key:
             i_ub, i_lb = np.flatnonzero(ub_finite), np.flatnonzero(lb_finite)
-            block = np.zeros((i_ub.size + i_lb.size, self.n))
-            block[np.arange(i_ub.size), i_ub] = 1.0
-            block[i_ub.size + np.arange(i_lb.size), i_lb] = -1.0
-            self._box = (key, i_ub, i_lb, block, np.ones(block.shape[0]))
+            self._box = (key, np.concatenate([i_ub, i_lb]), np.r_[np.ones(i_ub.size), -np.ones(i_lb.size)],
+                         i_ub.size)
         return self._box[1:]

@@ -13,8 +13,9 @@ function).
 to this file; ``fastmath`` stays off, so the arithmetic is IEEE's, as NumPy's.
 
 Notation as in `bench.controller.cascade`: a level (A, b) solved around x in span(N), the
-constraints C x ≤ e with row norms, ε the damping; u the level's variable in coordinates where
-its Hessian is the identity, x_new = x + B (d ∘ u).
+constraints C x ≤ e with row norms and the box rows (`bench.controller.cascade.Rows`), ε the
+damping; u the level's variable in coordinates where its Hessian is the identity,
+x_new = x + B (d ∘ u).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from numba import njit
 
 
 @njit(cache=True)
-def level_setup(A, b, x, N, first, last, C, e, row_norms, eps, rank_tol, tol):
+def level_setup(A, b, x, N, first, last, C, e, row_norms, box_index, box_sign, box_e, eps, rank_tol, tol):
     """One level's QP in u: min ½‖u‖² + qᵀu s.t. Cu u ≤ hu.
 
     Args:
@@ -34,7 +35,8 @@ def level_setup(A, b, x, N, first, last, C, e, row_norms, eps, rank_tol, tol):
             when ``first``: every direction is free).
         first, last: whether this is the hierarchy's first (x = 0, N = I) or last level
             (nothing below needs its null space).
-        C, e, row_norms: the constraint rows C x ≤ e, shapes (p, n), (p,), (p,).
+        C, e, row_norms: general constraint rows C x ≤ e, shapes (p, n), (p,), (p,).
+        box_index, box_sign, box_e: box rows sign_i · x[index_i] ≤ box_e_i, shapes (q,).
         eps, rank_tol, tol: damping, relative rank tolerance, feasibility tolerance.
 
     Returns:
@@ -42,10 +44,10 @@ def level_setup(A, b, x, N, first, last, C, e, row_norms, eps, rank_tol, tol):
         infinity (then nothing else is computed: empty arrays). Otherwise B (n, r') spans the
         free directions, the level's own first and its null space after them, scaled by d
         (r',) so that the level's Hessian is the identity in u (see `_level_basis`); Cu, hu
-        the rows still live in span(N) (rows N has zeroed are constants, satisfied by x);
-        rank the number of directions this level locks (B[:, rank:] is an orthonormal basis
-        of the rest); feasible whether u = −q, the unconstrained minimizer, satisfies every
-        row within ``tol`` (then it is the QP's solution too).
+        the rows (general, then box) still live in span(N) (rows N has zeroed are constants,
+        satisfied by x); rank the number of directions this level locks (B[:, rank:] is an
+        orthonormal basis of the rest); feasible whether u = −q, the unconstrained minimizer,
+        satisfies every row within ``tol`` (then it is the QP's solution too).
     """
     if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
         empty = np.zeros(0)
@@ -55,16 +57,39 @@ def level_setup(A, b, x, N, first, last, C, e, row_norms, eps, rank_tol, tol):
     # ½‖A x_new − b‖² + ½ε‖x_new‖² = ½‖u‖² + qᵀu + const, q = d ∘ Bᵀ(Aᵀ(A x − b) + ε x).
     q = d * (B.T @ (A.T @ (A @ x - b) + eps * x))
 
-    CB = C @ B
-    if first:
-        Cu = CB * d
-        hu = e.copy()
-    else:
-        live = np.nonzero((CB * CB).sum(axis=1) > (rank_tol * row_norms) ** 2)[0]
-        Cu = CB[live] * d
+    # Every row in u: (C B) ∘ d, the box rows gathered (± rows of B, exactly what the product
+    # with their ±1 rows gives). Rows N has zeroed (below rank_tol of their norm) are
+    # constants, satisfied by x: dropped after the first level.
+    p, n_box, free = C.shape[0], box_index.size, B.shape[1]
+    CB = np.empty((p + n_box, free))
+    if p > 0:
+        CB[:p] = C @ B
+    for i in range(n_box):
+        row, sign = box_index[i], box_sign[i]
+        for j in range(free):
+            CB[p + i, j] = sign * B[row, j]
+    live = np.arange(p + n_box)
+    if not first:
+        kept = 0
+        for i in range(p + n_box):
+            norm = row_norms[i] if i < p else 1.0
+            if np.sum(CB[i] * CB[i]) > (rank_tol * norm) ** 2:
+                live[kept] = i
+                kept += 1
+        live = live[:kept]
+    Cu = CB[live] * d
+    hu = np.empty(live.size)
+    for a in range(live.size):
+        i = live[a]
+        if i < p:
+            hu[a] = e[i] if first else e[i] - np.dot(C[i], x)
+        else:
+            i -= p
+            hu[a] = box_e[i] if first else box_e[i] - box_sign[i] * x[box_index[i]]
+    if not first:
         # Clipped at 0: u = 0 (the higher levels' solution) stays feasible although their
         # solver may have left an active row violated by its tolerance.
-        hu = np.maximum(e[live] - C[live] @ x, 0.0)
+        hu = np.maximum(hu, 0.0)
     feasible = not np.any(Cu @ q < -(hu + tol))
     return B, d, q, Cu, hu, rank, feasible, True
 

@@ -437,7 +437,7 @@ class DaqpHierarchy:
             cascade = self._cascade = Cascade(self.n, QpsolversSolver("daqp"),
                                               regularization=self.regularization,
                                               rank_tol=self.rank_tol)
-        C, e, row_norms = cascade._constraint_rows(G, h, lb, ub)
+        rows = cascade._constraint_rows(G, h, lb, ub)
         held = np.vstack([np.asarray(A, dtype=float) for A, _ in levels[:j]])
         _, s, Vt = np.linalg.svd(held, full_matrices=True)  # the directions levels[:j] leave
         rank = int(np.count_nonzero(s > self.rank_tol * s[0])) if s.size and s[0] > 0 else 0
@@ -450,7 +450,7 @@ class DaqpHierarchy:
             if A.shape[0] == 0 or N.shape[1] == 0:
                 continue
             try:
-                x, N, _ = cascade._level(k, A, b, x, N, C, e, row_norms)
+                x, N, _ = cascade._level(k, A, b, x, N, rows)
             except QPError as error:
                 raise QPError(
                     f"QP solver {self.solver_name!r} found no solution at level {k} (DAQP "

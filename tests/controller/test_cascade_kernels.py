@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import qpsolvers
 
-from bench.controller.cascade import Cascade
+from bench.controller.cascade import Cascade, Rows
 from bench.controller.cascade_kernels import _level_basis, advance, level_setup
 from bench.controller.qp import DaqpSolver
 
@@ -28,6 +28,17 @@ def box(n, bound=0.3, n_base=2):
     """Box rows C x ≤ e for |x_j| ≤ bound on the joints (the base free), with row norms."""
     eye = np.eye(n)[n_base:]
     return np.vstack([eye, -eye]), np.full(2 * (n - n_base), bound), np.ones(2 * (n - n_base))
+
+
+def box_as_rows(n, as_indices):
+    """`box` as the kernels' constraint arguments (`bench.controller.cascade.Rows`): dense
+    general rows, or box rows given by index and sign (the cascade's form for lb, ub)."""
+    C, e, norms = box(n)
+    if as_indices:
+        index = np.r_[np.arange(2, n), np.arange(2, n)]
+        sign = np.r_[np.ones(n - 2), -np.ones(n - 2)]
+        return Rows(np.zeros((0, n)), np.zeros(0), np.zeros(0), index, sign, e)
+    return Rows(C, e, norms, np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))
 
 
 def orthonormal_basis(rng, n, r):
@@ -82,26 +93,29 @@ def test_a_zero_first_level_frees_everything():
 
 @pytest.mark.parametrize("seed", range(4))
 def test_compiled_levels_match_the_python_source(seed):
-    """Two levels through the compiled kernels and through their Python source: the same
-    x (to rounding) and the same free subspace, whichever signs each SVD picked."""
+    """Two levels through the compiled kernels and through their Python source, with the box
+    as dense rows and as indices: the same x (to rounding) and the same free subspace,
+    whichever signs each factorization picked."""
     rng = np.random.default_rng(seed)
     n = 15
-    C, e, norms = box(n)
     levels = [sparse_level(rng), sparse_level(rng, m=4, zero_cols=())]
     results = []
-    for setup, step in ((level_setup, advance), (level_setup.py_func, advance.py_func)):
+    for setup, step, rows in ((level_setup, advance, box_as_rows(n, True)),
+                              (level_setup, advance, box_as_rows(n, False)),
+                              (level_setup.py_func, advance.py_func, box_as_rows(n, True))):
         x, N = np.zeros(n), np.zeros((n, 0))
         for k, (A, b) in enumerate(levels):
-            B, d, q, Cu, hu, rank, feasible, finite = setup(A, b, x, N, k == 0, k == len(levels) - 1, C, e,
-                                                             norms, EPS, RANK_TOL, TOL)
+            B, d, q, Cu, hu, rank, feasible, finite = setup(A, b, x, N, k == 0, k == len(levels) - 1, *rows,
+                                                             EPS, RANK_TOL, TOL)
             assert finite
             assert Cu.shape[1] == q.size and hu.size == Cu.shape[0]
             u = -q if feasible else qpsolvers.solve_qp(np.eye(q.size), q, Cu, hu, solver="daqp")
             x, N = step(x, B, d, u, rank)
         results.append((x, N @ N.T))
-    (x_jit, P_jit), (x_py, P_py) = results
-    assert np.abs(x_jit - x_py).max() < 1e-9
-    assert np.abs(P_jit - P_py).max() < 1e-9
+    (x_jit, P_jit), *others = results
+    for x_other, P_other in others:
+        assert np.abs(x_jit - x_other).max() < 1e-9
+        assert np.abs(P_jit - P_other).max() < 1e-9
 
 
 @pytest.mark.parametrize("seed", range(4))
