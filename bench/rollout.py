@@ -109,9 +109,9 @@ class Rollout:
         self.palm_ids = [self.model.site(robot.sites[r]).id for r in ("l_hand", "r_hand")]
         self.root_id = self.model.body(robot.root).id
         self.joint_qpos = robot.qpos_adr
-        self.limit_sensor_adr = np.array(
-            [self.model.sensor_adr[self.model.sensor(f"{j}_limitfrc").id] for j in robot.joints]
-        )
+        self.limit_sensor_adr, self.motor_sensor_adr = (
+            np.array([self.model.sensor_adr[self.model.sensor(f"{j}_{kind}").id] for j in robot.joints])
+            for kind in ("limitfrc", "motorfrc"))
 
     def run(self, references: Mapping[str, np.ndarray]) -> Record:
         """Play the references (name -> values at the T+1 control instants)."""
@@ -139,7 +139,7 @@ class Rollout:
         limit_torque = np.zeros((n_steps, nj))
         ctrl = np.zeros((n_steps, m.nu))
         sensor_sum = np.zeros(m.nsensordata)
-        force, sensors = d.actuator_force, d.sensordata  # views of MjData's arrays, live across mj_step
+        sensors = d.sensordata  # a view of MjData's array, live across mj_step
         grasp_step = None
         failure = stopped = None
         stop = self.early_stop
@@ -165,15 +165,14 @@ class Rollout:
             d.ctrl[:] = q_ref
             ctrl[k] = q_ref
             t0 = time.perf_counter() if timings is not None else 0.0
-            # Period means over the physics substeps. The whole sensor vector is summed and the
-            # limit sensors picked once per period: same sums, a fancy index less per substep.
-            force_sum = torque[k]
+            # Period means over the physics substeps. The whole sensor vector (motor and limit
+            # torques among it) is summed and the torques picked once per period: the same
+            # sums, one vector operation per substep.
             sensor_sum[:] = 0.0
             for _ in range(self.substeps):
                 mujoco.mj_step(m, d)
-                force_sum += force
                 sensor_sum += sensors
-            force_sum /= self.substeps
+            torque[k] = sensor_sum[self.motor_sensor_adr] / self.substeps
             limit_torque[k] = sensor_sum[self.limit_sensor_adr] / self.substeps
             if timings is not None:
                 timings["physics"] = timings.get("physics", 0.0) + time.perf_counter() - t0

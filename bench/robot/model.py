@@ -321,6 +321,11 @@ def build_robot(
         sensor = spec.add_sensor(name=f"{joint.name}_limitfrc", type=mujoco.mjtSensor.mjSENS_JOINTLIMITFRC)
         sensor.objtype = mujoco.mjtObj.mjOBJ_JOINT
         sensor.objname = joint.name
+        # The motor torque as a sensor too (= actuator_force, gear 1): a roll-out then sums one
+        # vector per physics step, the sensors, for both of Eq. 13's torque series.
+        sensor = spec.add_sensor(name=f"{joint.name}_motorfrc", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC)
+        sensor.objtype = mujoco.mjtObj.mjOBJ_ACTUATOR
+        sensor.objname = joint.name
 
     unknown = sorted(set(initial_posture) - set(joint_names))
     if unknown:
