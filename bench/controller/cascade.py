@@ -224,7 +224,12 @@ class Cascade:
         naming the solver and the level, when a level's QP has no solution. With no task rows
         at all, x = 0.
         """
-        rows = self._constraint_rows(G, h, lb, ub)
+        return self.solve_rows(levels, self._constraint_rows(G, h, lb, ub))
+
+    def solve_rows(self, levels: Sequence[tuple[np.ndarray, np.ndarray]], rows: Rows) -> np.ndarray:
+        """`solve` with the constraints already as `Rows` (as `_constraint_rows` builds them;
+        not checked again): the entry of a controller whose limits keep one structure, which
+        it builds once and refills every control step."""
         x = np.zeros(self.n)
         N: np.ndarray | None = None  # basis of the directions still free; None: all (x = 0)
         paths: list[str] = []

@@ -33,7 +33,7 @@ from hydra.utils import instantiate
 from numba import njit
 from omegaconf import DictConfig, OmegaConf
 
-from bench.controller.cascade import Cascade
+from bench.controller.cascade import Cascade, Rows
 from bench.controller.stack import parse_stack
 from bench.controller.tasks import RowTask
 from bench.errors import BenchError
@@ -95,6 +95,7 @@ class StackController:
         self._dq_max = self.velocity_limit * self.dt
         self._lb = np.full(self.model.nv, -np.inf)  # floating base: unbounded
         self._ub = np.full(self.model.nv, np.inf)
+        self._bound_rhs = np.zeros(2 * len(ids))  # (ub, −lb) of the joints, see `joint_bounds`
         self.timings: dict[str, float] | None = None  # stage -> seconds, when profiling
 
     def reset(self, qpos: np.ndarray) -> np.ndarray:
@@ -121,11 +122,11 @@ class StackController:
         """Box bounds on dq (rad per control period): joint ranges less the margin, approached
         at `limit_gain` of the remaining distance per step (mink's ConfigurationLimit rule), and
         the velocity limit. A joint already outside its margin is pushed back, never trapped."""
-        q = self.configuration.q[self.joint_qpos]
-        lb = np.maximum(self.limit_gain * (self._q_low - q), -self._dq_max)
-        ub = np.minimum(self.limit_gain * (self._q_high - q), self._dq_max)
-        self._lb[self.joint_dof] = np.minimum(lb, ub)
-        self._ub[self.joint_dof] = ub
+        nj = self.joint_dof.size
+        joint_bounds(self.configuration.q, self.joint_qpos, self._q_low, self._q_high, self.limit_gain,
+                     self._dq_max, self._bound_rhs)
+        self._ub[self.joint_dof] = self._bound_rhs[:nj]
+        self._lb[self.joint_dof] = -self._bound_rhs[nj:]
         return self._lb, self._ub
 
     def inequalities(self) -> tuple[np.ndarray, np.ndarray]:
@@ -148,10 +149,18 @@ class HQPController(StackController):
         super().bind(model, sites, joints)
         # A QP solver runs the levels one by one in `Cascade`; a solver that solves whole
         # hierarchies itself (DAQP's native mode) builds its own.
+        self._limit_rows = None
         if hasattr(self.solver, "hierarchy"):
             self.cascade = self.solver.hierarchy(self.model.nv, self.damping)
         else:
             self.cascade = Cascade(self.model.nv, self.solver, regularization=self.damping)
+            # The limits as the cascade's box rows, built once: x_j ≤ ub_j then −x_j ≤ −lb_j
+            # for the joints (in the robot's joint order: by dof on iCub, as `Cascade.solve`
+            # orders them), right-hand sides refilled in place every step. The floating base
+            # stays unbounded.
+            nv, nj = self.model.nv, self.joint_dof.size
+            self._limit_rows = Rows(np.zeros((0, nv)), np.zeros(0), np.zeros(0), np.r_[self.joint_dof, self.joint_dof],
+                                    np.r_[np.ones(nj), -np.ones(nj)], self._bound_rhs)
         # Every level's (A, b) is a row block of one preallocated stack. Each task fills its
         # Jacobian and error rows into one source buffer, and one compiled call selects and
         # weights them all (`gather_rows`). Costs and gains are read here, once.
@@ -188,11 +197,17 @@ class HQPController(StackController):
         timing = self.timings is not None
         t0 = time.perf_counter() if timing else 0.0
         levels = self.level_rows()
-        lb, ub = self.bounds()
+        lb, ub = self.bounds() if self._limit_rows is None else (None, None)
+        if self._limit_rows is not None:  # the box rows' right-hand sides, in place
+            joint_bounds(self.configuration.q, self.joint_qpos, self._q_low, self._q_high, self.limit_gain,
+                         self._dq_max, self._bound_rhs)
         if timing:
             t1 = time.perf_counter()
             self.timings["tasks"] = self.timings.get("tasks", 0.0) + t1 - t0
-        dq = self.cascade.solve(levels, lb=lb, ub=ub)
+        if self._limit_rows is None:
+            dq = self.cascade.solve(levels, lb=lb, ub=ub)
+        else:
+            dq = self.cascade.solve_rows(levels, self._limit_rows)
         if timing:
             self.timings["qp"] = self.timings.get("qp", 0.0) + time.perf_counter() - t1
         return dq
@@ -222,6 +237,20 @@ class WeightedController(StackController):
         if dq is None:
             raise BenchError(f"controller: the weighted QP has no solution ({self.solver})")
         return dq
+
+
+@njit(cache=True)
+def joint_bounds(q, joint_qpos, q_low, q_high, gain, dq_max, out):
+    """The joints' dq bounds (rad per control period, see `StackController.bounds`): out[:nj]
+    = ub, out[nj:] = −lb, for the joints at qpos addresses `joint_qpos` (nj of them).
+    Compiled: in NumPy these are ~8 small calls (~9 µs) per control step."""
+    nj = joint_qpos.size
+    for i in range(nj):
+        qi = q[joint_qpos[i]]
+        hi = min(gain * (q_high[i] - qi), dq_max)
+        lo = min(max(gain * (q_low[i] - qi), -dq_max), hi)
+        out[i] = hi
+        out[nj + i] = -lo
 
 
 @njit(cache=True)
