@@ -59,37 +59,35 @@ def level_setup(A, b, x, N, first, last, C, e, row_norms, box_index, box_sign, b
 
     # Every row in u: (C B) ∘ d, the box rows gathered (± rows of B, exactly what the product
     # with their ±1 rows gives). Rows N has zeroed (below rank_tol of their norm) are
-    # constants, satisfied by x: dropped after the first level.
+    # constants, satisfied by x: dropped after the first level. The right-hand sides are
+    # clipped at 0 there: u = 0 (the higher levels' solution) stays feasible although their
+    # solver may have left an active row violated by its tolerance. Loops rather than array
+    # expressions: no temporary per row.
     p, n_box, free = C.shape[0], box_index.size, B.shape[1]
-    CB = np.empty((p + n_box, free))
-    if p > 0:
-        CB[:p] = C @ B
+    CB = C @ B
+    Cu = np.empty((p + n_box, free))
+    hu = np.empty(p + n_box)
+    kept = 0
+    for i in range(p):
+        norm2 = 0.0
+        for j in range(free):
+            norm2 += CB[i, j] * CB[i, j]
+        if first or norm2 > (rank_tol * row_norms[i]) ** 2:
+            for j in range(free):
+                Cu[kept, j] = CB[i, j] * d[j]
+            hu[kept] = e[i] if first else max(e[i] - np.dot(C[i], x), 0.0)
+            kept += 1
     for i in range(n_box):
         row, sign = box_index[i], box_sign[i]
+        norm2 = 0.0
         for j in range(free):
-            CB[p + i, j] = sign * B[row, j]
-    live = np.arange(p + n_box)
-    if not first:
-        kept = 0
-        for i in range(p + n_box):
-            norm = row_norms[i] if i < p else 1.0
-            if np.sum(CB[i] * CB[i]) > (rank_tol * norm) ** 2:
-                live[kept] = i
-                kept += 1
-        live = live[:kept]
-    Cu = CB[live] * d
-    hu = np.empty(live.size)
-    for a in range(live.size):
-        i = live[a]
-        if i < p:
-            hu[a] = e[i] if first else e[i] - np.dot(C[i], x)
-        else:
-            i -= p
-            hu[a] = box_e[i] if first else box_e[i] - box_sign[i] * x[box_index[i]]
-    if not first:
-        # Clipped at 0: u = 0 (the higher levels' solution) stays feasible although their
-        # solver may have left an active row violated by its tolerance.
-        hu = np.maximum(hu, 0.0)
+            norm2 += B[row, j] * B[row, j]
+        if first or norm2 > rank_tol ** 2:
+            for j in range(free):
+                Cu[kept, j] = sign * B[row, j] * d[j]
+            hu[kept] = box_e[i] if first else max(box_e[i] - sign * x[row], 0.0)
+            kept += 1
+    Cu, hu = Cu[:kept], hu[:kept]
     feasible = not np.any(Cu @ q < -(hu + tol))
     return B, d, q, Cu, hu, rank, feasible, True
 
