@@ -77,9 +77,9 @@ def test_second_run_recomputes_nothing(tiny_grid):
     out, args, _ = tiny_grid
     before = _stamps(out)
     rows = (out / "runs.csv").read_text()
-    t0 = time.perf_counter()
     run(load_settings(args))
-    assert time.perf_counter() - t0 < 30
+    # Nothing was recomputed: no run's files were touched, and the log says so. (No wall-time
+    # bound: the report and figures are redrawn, which takes 10-30 s on a loaded machine.)
     assert _stamps(out) == before
     assert (out / "runs.csv").read_text() == rows
     assert "6 cached, 0 to do" in (out / "table2.log").read_text().splitlines()[-1]
