@@ -24,6 +24,7 @@ Units: seconds, metres, radians, N·m; world frame X forward, Y left, Z up.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Mapping
@@ -146,12 +147,17 @@ class Rollout:
 
         carried = float(m.body_mass[self.payload_ids].sum())  # kg; changes only at the grasp
 
+        # Views of MjData's arrays (live across mj_step): reading through them saves an
+        # attribute lookup and an array object per measured series and control step.
+        root_xpos, root_xmat, whole_com = d.xpos[self.root_id], d.xmat[self.root_id], d.subtree_com[1]
+        site_xpos, qpos = d.site_xpos, d.qpos
+
         def measure(k: int) -> None:
-            root_pos[k] = d.xpos[self.root_id]
-            tilt[k] = np.arccos(min(1.0, max(-1.0, d.xmat[self.root_id, 8])))
-            com[k] = d.subtree_com[1]
-            palms[k] = d.site_xpos[self.palm_ids]
-            joint_pos[k] = d.qpos[self.joint_qpos]
+            root_pos[k] = root_xpos
+            tilt[k] = math.acos(min(1.0, max(-1.0, float(root_xmat[8]))))
+            com[k] = whole_com
+            np.take(site_xpos, self.palm_ids, axis=0, out=palms[k])
+            np.take(qpos, self.joint_qpos, out=joint_pos[k])
             payload[k] = carried
 
         measure(0)
@@ -179,11 +185,11 @@ class Rollout:
             if not np.isfinite(d.qacc).all() or d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
                 failure = f"physics diverged at t = {(k + 1) * self.controller.dt:.2f} s"
                 break
-            if grasp_step is None and self._in_grasp_region(d.site_xpos[self.palm_ids]):
+            measure(k + 1)
+            if grasp_step is None and self._in_grasp_region(palms[k + 1]):
                 grasp_step = k + 1
                 m.body_mass[self.payload_ids] = self.robot.payload_mass / len(self.payload_ids)
-                carried = float(m.body_mass[self.payload_ids].sum())
-            measure(k + 1)
+                carried = payload[k + 1] = float(m.body_mass[self.payload_ids].sum())
             k_done = k + 1
             if stop is not None and (tilt[k_done] > stop.tilt or root_pos[k_done, 2] < stop.root_height):
                 stopped = (f"fell at t = {k_done * self.controller.dt:.2f} s (root tilt {tilt[k_done]:.2f} rad, "
@@ -203,4 +209,5 @@ class Rollout:
                       stopped=stopped, n_simulated=k_done)
 
     def _in_grasp_region(self, palms: np.ndarray) -> bool:
-        return bool((palms[:, 0] > self.region.x_min).all() and (palms[:, 2] < self.region.z_max).all())
+        """Both palm points (rows of `palms`, m, world frame) in the grasp region (Eqs. 15–16)."""
+        return all(p[0] > self.region.x_min and p[2] < self.region.z_max for p in palms)
