@@ -41,10 +41,15 @@ def test_margins_grow_with_the_violation(problem_r1):
     shallow = p.simulate(high)
     assert shallow.margins["grasp"] > 0 and not shallow.evaluation.feasible
     assert shallow.record.grasp_step is None
-    # continuous: a millimetre on the weights moves the margins by millimetres, not by jumps
+    # continuous: a millimetre on the weights moves the margins by millimetres, not by jumps.
+    # This start also falls; its standing margins are running maxima sampled every control
+    # period and ended at the stop threshold, so they move by up to one period's worth of a
+    # fall (the trunk tilts ~0.03 rad per 10 ms there; measured over nudges of 0-2 mm: spreads
+    # of 0.014-0.026 rad) rather than by millimetres.
     nudged = p.simulate(high + 1e-3)
     for name in p.constraint_names:
-        assert abs(nudged.margins[name] - shallow.margins[name]) < 0.02, name
+        bound = 0.05 if name.startswith("standing") else 0.02
+        assert abs(nudged.margins[name] - shallow.margins[name]) < bound, name
 
     low = p.x0.copy()
     low[1:4] = 0.05  # the waist reference dives to 5 cm above the floor
