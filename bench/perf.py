@@ -11,6 +11,9 @@
   integration), QP, and bookkeeping (the rest), from the controller's stage timers.
 - `solvers`: each qpsolvers backend on the cascade problems of `samples` control steps of the
   roll-out: median time per control step and largest deviation of dq from daqp's.
+- `solver_rollouts`: one whole roll-out of the start with each backend (F, failure, wall
+  time): a backend can fail where its own trajectory leads, which the table above, sampled
+  along daqp's, does not see.
 - `peer`: `mink.solve_ik` on the same tasks as one weighted QP (the soft stack), time per
   control step at the same states, beside ours (tasks + cascade).
 - `rollouts_per_s`: throughput of independent roll-outs on all cores (joblib, one problem per
@@ -118,6 +121,20 @@ def solver_table(problem, states: list) -> dict:
                        "max_deviation": float(np.abs(x[ok] - reference[ok]).max()) if ok.any() else None,
                        "failures": failures[name], "samples": len(states)}
     return table
+
+
+def solver_rollouts(overrides: list[str]) -> dict:
+    """One whole roll-out of the start with each backend: F, why it failed (None if it did
+    not) and its wall time. The per-step table samples states along daqp's own trajectory, so
+    a backend that fails where its own trajectory leads shows only here."""
+    out = {}
+    for name in SOLVERS:
+        problem, _ = build(load_config([*overrides, f"solver={name}"]))
+        t0 = time.perf_counter()
+        outcome = problem.simulate(problem.x0)
+        out[name] = {"F": outcome.evaluation.f, "failure": outcome.record.failure,
+                     "wall_s": time.perf_counter() - t0}
+    return out
 
 
 def peer_row(problem, states: list) -> dict:
@@ -232,6 +249,7 @@ def main(argv: list[str]) -> int:
         "overhead_us_per_control_step": (wall - floor) / steps * 1e6,
         "breakdown_s": breakdown,
         "solvers": solver_table(problem, states),
+        "solver_rollouts": solver_rollouts(overrides),
         "peer": peer_row(problem, states),
         **tp,
         "full_table2_rollouts": total,
@@ -256,6 +274,9 @@ def main(argv: list[str]) -> int:
     print("solvers (us per control step, max |dq - daqp|): "
           + ", ".join(f"{k} {v['us_per_step']:.0f} ({float('nan') if v['max_deviation'] is None else v['max_deviation']:.1e}, {v['failures']} failed)"
                        for k, v in perf["solvers"].items()))
+    print("one roll-out per solver (F, or where it failed): "
+          + ", ".join(f"{k} {v['F']:.2f}" + (f" (failed: {v['failure']})" if v["failure"] else "")
+                      for k, v in perf["solver_rollouts"].items()))
     print(f"peer: mink.solve_ik {perf['peer']['mink_solve_ik_us_per_step']:.0f} us per step, "
           f"ours (tasks + cascade) {perf['peer']['ours_us_per_step']:.0f} us")
     print(f"throughput {tp['rollouts_per_s']:.2f} roll-outs/s on {tp['workers']} workers "

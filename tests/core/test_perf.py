@@ -20,6 +20,10 @@ def test_perf_json_has_every_field(tmp_path, monkeypatch):
     assert set(data["breakdown_s"]) == {"physics", "kinematics_and_jacobians", "qp", "bookkeeping"}
     assert set(perf.SOLVERS) <= set(data["solvers"]) and data["solvers"]["daqp"]["max_deviation"] == 0.0
     assert data["solvers"]["daqp_qpsolvers"]["max_deviation"] == 0.0  # the direct call is qpsolvers' call
+    rollouts = data["solver_rollouts"]
+    assert set(rollouts) == set(perf.SOLVERS)
+    assert rollouts["daqp"]["failure"] is None and rollouts["daqp"]["F"] == data["F"]  # the same roll-out
+    assert rollouts["daqp_qpsolvers"]["F"] == data["F"]
     assert data["physics_steps"] == 10 * data["control_steps"]
     assert 0 < data["far_points"]["simulated_fraction"] <= 1
     assert data["full_table2_rollouts"] == 12 * 2000 + 12 * 500 + 12 * 30 * 500
