@@ -107,7 +107,7 @@ class Rollout:
                 f"controller.dt = {controller.dt} s is not a multiple of robot.timestep = {self.model.opt.timestep} s"
             )
         self.payload_ids = [self.model.body(b).id for b in robot.payload_bodies]
-        self.palm_ids = [self.model.site(robot.sites[r]).id for r in ("l_hand", "r_hand")]
+        self.palm_ids = np.array([self.model.site(robot.sites[r]).id for r in ("l_hand", "r_hand")])
         self.root_id = self.model.body(robot.root).id
         self.joint_qpos = robot.qpos_adr
         self.limit_sensor_adr, self.motor_sensor_adr = (

@@ -50,9 +50,9 @@ Fast path: when the level's unconstrained minimizer (damped least squares, read 
 factorization) satisfies every constraint within ``feasibility_tol``, it is the constrained
 minimizer too (convex problem) and the QP is skipped.
 
-The per-level algebra (the factorization, the scaling, the live constraint rows, the closed-form test)
-is compiled, in `bench.controller.cascade_kernels`; this class keeps the control flow, the
-QP backend calls and the active-set re-solve.
+The per-level algebra (the factorization, the scaling, the live constraint rows, the
+closed-form test) is compiled, in `bench.controller.cascade_kernels`; this class keeps the
+control flow, the QP backend calls and the active-set re-solve.
 """
 
 from __future__ import annotations
@@ -352,7 +352,7 @@ class Cascade:
                 )
             C, e, norms = np.ascontiguousarray(G[~zero]), h[~zero], g_norms[~zero]
         if lb is None and ub is None:
-            return Rows(C, e, norms, *self._box_rows(np.zeros(n, bool), np.zeros(n, bool))[:2], np.zeros(0))
+            return Rows(C, e, norms, np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))
         bound = {}
         for name, v, missing in (("ub", ub, np.inf), ("lb", lb, -np.inf)):
             v = np.full(n, missing) if v is None else np.asarray(v, dtype=float)
@@ -365,8 +365,8 @@ class Cascade:
 
     def _box_rows(self, ub_finite: np.ndarray, lb_finite: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
         """(index, sign, number of ub rows) of the box rows x_j ≤ ub_j (finite ub_j, sign +1),
-        then −x_j ≤ −lb_j (finite lb_j, sign −1); kept while the pattern of finite entries does not change (the
-        controller's never does)."""
+        then −x_j ≤ −lb_j (finite lb_j, sign −1); kept while the pattern of finite entries does
+        not change."""
         key = (ub_finite.tobytes(), lb_finite.tobytes())
         if self._box[0] != key:
             i_ub, i_lb = np.flatnonzero(ub_finite), np.flatnonzero(lb_finite)

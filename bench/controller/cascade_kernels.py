@@ -64,7 +64,7 @@ def level_setup(A, b, x, N, first, last, C, e, row_norms, box_index, box_sign, b
     # solver may have left an active row violated by its tolerance. Loops rather than array
     # expressions: no temporary per row.
     p, n_box, free = C.shape[0], box_index.size, B.shape[1]
-    CB = C @ B
+    CB = C @ B if p > 0 else np.empty((0, free))  # the controller passes no general rows
     Cu = np.empty((p + n_box, free))
     hu = np.empty(p + n_box)
     kept = 0

@@ -123,11 +123,15 @@ class StackController:
         at `limit_gain` of the remaining distance per step (mink's ConfigurationLimit rule), and
         the velocity limit. A joint already outside its margin is pushed back, never trapped."""
         nj = self.joint_dof.size
-        joint_bounds(self.configuration.q, self.joint_qpos, self._q_low, self._q_high, self.limit_gain,
-                     self._dq_max, self._bound_rhs)
+        self._refill_bound_rhs()
         self._ub[self.joint_dof] = self._bound_rhs[:nj]
         self._lb[self.joint_dof] = -self._bound_rhs[nj:]
         return self._lb, self._ub
+
+    def _refill_bound_rhs(self) -> None:
+        """The joints' (ub, −lb) of `bounds` into ``self._bound_rhs``, in place."""
+        joint_bounds(self.configuration.q, self.joint_qpos, self._q_low, self._q_high, self.limit_gain,
+                     self._dq_max, self._bound_rhs)
 
     def inequalities(self) -> tuple[np.ndarray, np.ndarray]:
         G, h = [], []
@@ -197,10 +201,10 @@ class HQPController(StackController):
         timing = self.timings is not None
         t0 = time.perf_counter() if timing else 0.0
         levels = self.level_rows()
-        lb, ub = self.bounds() if self._limit_rows is None else (None, None)
-        if self._limit_rows is not None:  # the box rows' right-hand sides, in place
-            joint_bounds(self.configuration.q, self.joint_qpos, self._q_low, self._q_high, self.limit_gain,
-                         self._dq_max, self._bound_rhs)
+        if self._limit_rows is None:  # a native hierarchy solver: the bounds as vectors
+            lb, ub = self.bounds()
+        else:  # the cascade's box rows: their right-hand sides refilled in place
+            self._refill_bound_rhs()
         if timing:
             t1 = time.perf_counter()
             self.timings["tasks"] = self.timings.get("tasks", 0.0) + t1 - t0
