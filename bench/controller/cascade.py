@@ -63,13 +63,15 @@ from typing import NamedTuple, Protocol
 import numpy as np
 from scipy.optimize import nnls
 
-from bench.controller.cascade_kernels import advance, level_setup
+from bench.controller.cascade_kernels import (CLOSED_FORM_LEVEL, DONE, NOT_FINITE, SKIPPED_LEVEL, advance,
+                                              level_setup, run_levels)
 from bench.errors import BenchError
 
 CLOSED_FORM = "closed-form"
 QP = "qp"
 ACTIVE_SET = "active-set"
 SKIPPED = "skipped"
+_PATHS = {SKIPPED_LEVEL: SKIPPED, CLOSED_FORM_LEVEL: CLOSED_FORM}  # run_levels' codes
 
 
 def check_level(owner: str, k: int, A: np.ndarray, b: np.ndarray, n: int,
@@ -201,6 +203,8 @@ class Cascade:
         self.kkt_tol = float(kkt_tol)
         self.active_set_iter = int(active_set_iter)
         self._no_basis = np.zeros((n, 0))  # N's placeholder at the first level (unused there)
+        self._no_pending = (np.zeros((n, 0)), np.zeros(0), np.zeros(0), 0)  # see `run_levels`
+        self._eyes: dict[int, np.ndarray] = {}
         self._box: tuple = (None,)  # (key, index, sign, number of ub rows), see _box_rows
         self.last_paths: tuple[str, ...] = ()
         """How each level of the last `solve` went: "closed-form", "qp", "active-set", "skipped"."""
@@ -228,19 +232,40 @@ class Cascade:
 
     def solve_rows(self, levels: Sequence[tuple[np.ndarray, np.ndarray]], rows: Rows) -> np.ndarray:
         """`solve` with the constraints already as `Rows` (as `_constraint_rows` builds them;
-        not checked again): the entry of a controller whose limits keep one structure, which
-        it builds once and refills every control step."""
-        x = np.zeros(self.n)
-        N: np.ndarray | None = None  # basis of the directions still free; None: all (x = 0)
+        not checked again)."""
+        checked = [self._check_level(k, A, b) for k, (A, b) in enumerate(levels, start=1)]
+        edges = np.cumsum([0] + [b.size for _, b in checked])
+        A = np.concatenate([A for A, _ in checked]) if checked else np.zeros((0, self.n))
+        b = np.concatenate([b for _, b in checked]) if checked else np.zeros(0)
+        return self.solve_stacked(A, b, edges, rows)
+
+    def solve_stacked(self, A: np.ndarray, b: np.ndarray, edges: np.ndarray, rows: Rows) -> np.ndarray:
+        """`solve_rows` with the levels stacked: level i is rows edges[i]:edges[i + 1] of A
+        (M, n) and b (M,), both C-contiguous floats (not checked again; NaN and infinities are
+        still caught): the entry of a controller whose stack and limits keep one structure,
+        which it builds once and refills every control step.
+
+        The levels that need no QP run in one compiled call (`run_levels`); Python takes over
+        only for a level's QP backend (and its active-set re-solve)."""
+        x, N, first = np.zeros(self.n), self._no_basis, True
+        pending = self._no_pending
         paths: list[str] = []
-        last = len(levels)
-        for k, (A, b) in enumerate(levels, start=1):
-            A, b = self._check_level(k, A, b)
-            if A.shape[0] == 0 or (N is not None and N.shape[1] == 0):
-                paths.append(SKIPPED)
-                continue
-            x, N, path = self._level(k, A, b, x, N, rows, last=k == last)
+        k, n_levels = 0, edges.size - 1
+        while True:
+            k, x, N, first, B, d, q, Cu, hu, rank, status, codes = run_levels(
+                A, b, edges, k, x, N, first, *pending, *rows,
+                self.regularization, self.rank_tol, self.feasibility_tol, self.closed_form)
+            paths.extend(_PATHS[c] for c in codes if c >= 0)
+            if status == DONE:
+                break
+            if status == NOT_FINITE:
+                raise BenchError(f"cascade level {k + 1}: A and b must be finite")
+            u, path = self._qp(k + 1, q, Cu, hu, first)
             paths.append(path)
+            if k == n_levels - 1:  # the last level: nothing below needs its free directions
+                x = advance(x, B, d, u, B.shape[1])[0]
+                break
+            pending, k = (B, d, u, rank), k + 1
         self.last_paths = tuple(paths)
         return x
 
@@ -257,33 +282,47 @@ class Cascade:
         last: bool = False,
     ) -> tuple[np.ndarray, np.ndarray | None, str]:
         """Solve level k around x in span(N); return the new x, the new N (None after the
-        ``last`` level: nothing below needs it) and the path taken.
+        ``last`` level: nothing below needs it) and the path taken. (`solve_stacked` runs the
+        same steps, the closed-form levels compiled; this one level at a time is for callers
+        that interleave levels with their own solves, see `bench.controller.daqp_hqp`.)
 
         ``N`` None means no level was solved yet: x = 0 and every direction is free.
         """
-        tol = self.feasibility_tol
         first = N is None
         B, d, q, Cu, hu, rank, feasible, finite = level_setup(
             A, b, x, self._no_basis if first else N, first, last, *rows,
-            self.regularization, self.rank_tol, tol)
+            self.regularization, self.rank_tol, self.feasibility_tol)
         if not finite:
             raise BenchError(f"cascade level {k}: A and b must be finite")
-        u, path = None, QP
         if self.closed_form and feasible:
             u, path = -q, CLOSED_FORM
-        if u is None:
-            u = self.solver.solve(np.eye(q.size), q, Cu, hu, None, None, None, None, None)
+        else:
+            u, path = self._qp(k, q, Cu, hu, first)
+        # After the last level nothing needs the free directions: lock them all (N empty).
+        x, N = advance(x, B, d, u, B.shape[1] if last else rank)
+        return x, (None if last else N), path
+
+    def _qp(self, k: int, q: np.ndarray, Cu: np.ndarray, hu: np.ndarray, first: bool) -> tuple[np.ndarray, str]:
+        """Level k's QP in u (min ½‖u‖² + qᵀu s.t. Cu u ≤ hu) by the backend, else by the
+        active-set re-solve; (u, path), or `QPError`."""
+        u, path = self.solver.solve(self._identity(q.size), q, Cu, hu, None, None, None, None, None), QP
         if u is None:  # a backend failure: start from the rows the higher levels left active
-            working = np.zeros(hu.size, bool) if first else hu <= tol
+            working = np.zeros(hu.size, bool) if first else hu <= self.feasibility_tol
             u, path = self._active_set(q, Cu, hu, working), ACTIVE_SET
         if u is None:
             raise QPError(
                 f"QP solver {self.solver_name!r} found no solution at level {k} "
                 "(infeasible constraints or solver failure)"
             )
-        # After the last level nothing needs the free directions: lock them all (N empty).
-        x, N = advance(x, B, d, u, B.shape[1] if last else rank)
-        return x, (None if last else N), path
+        return u, path
+
+    def _identity(self, k: int) -> np.ndarray:
+        """The level's Hessian in u, I (k, k), kept per size: no backend writes into it (DAQP's
+        Cython wrapper needs it writable, so this is tested, not enforced)."""
+        eye = self._eyes.get(k)
+        if eye is None:
+            eye = self._eyes[k] = np.eye(k)
+        return eye
 
     def _active_set(
         self, q: np.ndarray, Cu: np.ndarray, hu: np.ndarray, working: np.ndarray

@@ -201,3 +201,61 @@ def _right_solve_lower_t(Q, L):
 def advance(x, B, d, u, rank):
     """x + B (d ∘ u), and the basis B[:, rank:] of the directions left free (C-contiguous)."""
     return x + B @ (d * u), np.ascontiguousarray(B[:, rank:])
+
+
+# Outcome codes of `run_levels` (per level, and for the call).
+SKIPPED_LEVEL, CLOSED_FORM_LEVEL = 0, 1
+DONE, NEEDS_QP, NOT_FINITE = 0, 1, 2
+
+
+@njit(cache=True)
+def run_levels(A, b, edges, k, x, N, first, pending_B, pending_d, pending_u, pending_rank,
+               C, e, row_norms, box_index, box_sign, box_e, eps, rank_tol, tol, closed_form):
+    """The levels k, k+1, ... of a stacked hierarchy, as far as they go in closed form.
+
+    Why one call for several levels: a level's own algebra costs 10–20 µs, and calling the
+    kernels for it from Python (arguments checked, results boxed) another ~10 µs; most
+    levels of a control step need no QP, so these run here back to back and Python only sees
+    a level that needs its QP backend.
+
+    Args:
+        A, b: every level's rows stacked, shapes (M, n) and (M,); level i is rows
+            edges[i]:edges[i + 1].
+        k: the first level to run (0-based); x, N, first: the state after the levels above
+            (as `level_setup` takes them).
+        pending_B, pending_d, pending_u, pending_rank: a level solved by a QP just before
+            (its B, d, its solution u, and the directions it locks), advanced first; an empty
+            ``pending_u`` means none.
+        C ... box_e: the constraint rows (`bench.controller.cascade.Rows`); eps, rank_tol, tol
+            as in `level_setup`; closed_form: whether the closed-form shortcut is allowed.
+
+    Returns:
+        (k, x, N, first, B, d, q, Cu, hu, rank, status, codes): status DONE (every level run;
+        x is the solution), NEEDS_QP (level k's QP, set up as `level_setup` returns it, is the
+        caller's to solve) or NOT_FINITE (level k holds a NaN or an infinity); codes[i] is
+        SKIPPED_LEVEL or CLOSED_FORM_LEVEL for each level run here, −1 for the others.
+    """
+    n_levels = edges.size - 1
+    codes = np.full(n_levels, -1, dtype=np.int64)
+    if pending_u.size > 0:
+        x, N = advance(x, pending_B, pending_d, pending_u, pending_rank)
+        first = False
+    empty = np.zeros(0)
+    while k < n_levels:
+        Ak, bk = A[edges[k]:edges[k + 1]], b[edges[k]:edges[k + 1]]
+        if Ak.shape[0] == 0 or (not first and N.shape[1] == 0):
+            codes[k] = SKIPPED_LEVEL
+            k += 1
+            continue
+        last = k == n_levels - 1
+        B, d, q, Cu, hu, rank, feasible, finite = level_setup(
+            Ak, bk, x, N, first, last, C, e, row_norms, box_index, box_sign, box_e, eps, rank_tol, tol)
+        if not finite:
+            return k, x, N, first, B, d, q, Cu, hu, rank, NOT_FINITE, codes
+        if not (closed_form and feasible):
+            return k, x, N, first, B, d, q, Cu, hu, rank, NEEDS_QP, codes
+        x, N = advance(x, B, d, -q, B.shape[1] if last else rank)
+        first = False
+        codes[k] = CLOSED_FORM_LEVEL
+        k += 1
+    return k, x, N, first, N, empty, empty, np.zeros((0, 0)), empty, 0, DONE, codes

@@ -187,6 +187,7 @@ class HQPController(StackController):
         self._scale = np.concatenate([t.cost for t in self.tasks])
         self._rhs = np.concatenate([-t.gain * t.cost for t in self.tasks])
         edges = np.cumsum([0] + [sum(len(t.cost) for t in level) for level in self.levels])
+        self._edges = edges.astype(np.int64)
         self._level_views = [(self._A[i:j], self._b[i:j]) for i, j in zip(edges[:-1], edges[1:])]
 
     def level_rows(self) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -211,7 +212,7 @@ class HQPController(StackController):
         if self._limit_rows is None:
             dq = self.cascade.solve(levels, lb=lb, ub=ub)
         else:
-            dq = self.cascade.solve_rows(levels, self._limit_rows)
+            dq = self.cascade.solve_stacked(self._A, self._b, self._edges, self._limit_rows)  # `levels`, stacked
         if timing:
             self.timings["qp"] = self.timings.get("qp", 0.0) + time.perf_counter() - t1
         return dq

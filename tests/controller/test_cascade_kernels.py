@@ -152,3 +152,34 @@ def test_a_non_finite_level_is_a_bench_error_naming_it(level, bad):
         broken[level - 1][which].flat[2] = bad
         with pytest.raises(BenchError, match=f"cascade level {level}: A and b must be finite"):
             Cascade(n, DaqpSolver(), regularization=EPS).solve(broken)
+
+
+@pytest.mark.parametrize("bound", [10.0, 0.3, 0.05])  # no bound active; some; many (QPs)
+@pytest.mark.parametrize("seed", range(3))
+def test_stacked_run_is_the_level_by_level_cascade(seed, bound):
+    """`Cascade.solve_stacked` (the closed-form levels in one compiled call, `run_levels`)
+    against the levels one at a time (`Cascade._level`, as `bench.controller.daqp_hqp` calls
+    them): the same x bit for bit and the same paths, with an empty level and a level left no
+    free direction among them; the cached QP Hessian is still I afterwards."""
+    rng = np.random.default_rng(seed)
+    n = 15
+    levels = [sparse_level(rng), (np.zeros((0, n)), np.zeros(0)), sparse_level(rng, m=4, zero_cols=()),
+              (rng.standard_normal((9, n)), rng.standard_normal(9)), (rng.standard_normal((3, n)), np.ones(3))]
+    lb, ub = np.r_[-np.inf, -np.inf, np.full(n - 2, -bound)], np.r_[np.inf, np.inf, np.full(n - 2, bound)]
+    cascade = Cascade(n, DaqpSolver(primal_tol=1e-9), regularization=EPS)
+    x = cascade.solve(levels, lb=lb, ub=ub)
+    paths = cascade.last_paths
+    rows = cascade._constraint_rows(None, None, lb, ub)
+    x_ref, N, ref_paths = np.zeros(n), None, []
+    for k, (A, b) in enumerate(levels, start=1):
+        if A.shape[0] == 0 or (N is not None and N.shape[1] == 0):
+            ref_paths.append("skipped")
+            continue
+        x_ref, N, path = cascade._level(k, A, b, x_ref, N, rows, last=k == len(levels))
+        ref_paths.append(path)
+    assert np.array_equal(x, x_ref) and paths == tuple(ref_paths)
+    assert paths[1] == paths[4] == "skipped"  # empty; no free direction left after level 4
+    if bound == 0.05:
+        assert "qp" in paths
+    for size, eye in cascade._eyes.items():
+        assert np.array_equal(eye, np.eye(size))
