@@ -91,16 +91,17 @@ def check_level(owner: str, k: int, A: np.ndarray, b: np.ndarray, n: int,
 
 class Rows(NamedTuple):
     """The constraints as the kernels take them: general rows C x ≤ e (with their norms), then
-    the box rows sign_i · x[index_i] ≤ box_e_i (x_j ≤ ub_j: sign +1; −x_j ≤ −lb_j: sign −1).
-    The box rows are kept as indices: gathering rows of a basis costs a fraction of the
-    matrix product with their dense ±1 rows, and gives the same numbers."""
+    the box rows box_lo_i ≤ x[box_index_i] ≤ box_hi_i (±inf for an unbounded side). The box
+    rows are kept as indices: gathering rows of a basis costs a fraction of the matrix
+    product with their dense unit rows, and gives the same numbers; and as ranged rows (one
+    per variable, not a pair) they halve the rows of every level's QP."""
 
     C: np.ndarray  # (p, n)
     e: np.ndarray  # (p,)
     row_norms: np.ndarray  # (p,)
-    box_index: np.ndarray  # (q,) int
-    box_sign: np.ndarray  # (q,) ±1.0
-    box_e: np.ndarray  # (q,)
+    box_index: np.ndarray  # (q,) int, distinct
+    box_lo: np.ndarray  # (q,)
+    box_hi: np.ndarray  # (q,)
 
 
 class QPError(BenchError):
@@ -108,7 +109,11 @@ class QPError(BenchError):
 
 
 class Solver(Protocol):
-    """The QP-solver seam: min ½xᵀPx + qᵀx s.t. Gx ≤ h, Ax = b, lb ≤ x ≤ ub; None if it fails."""
+    """The QP-solver seam: min ½xᵀPx + qᵀx s.t. Gx ≤ h, Ax = b, lb ≤ x ≤ ub; None if it fails.
+
+    A solver may also offer ``solve_ranged(P, q, C, lo, hi)``: the same with ranged rows
+    lo ≤ Cx ≤ hi (±inf for an open side) and nothing else, the form of a cascade level; the
+    cascade then uses it (see `bench.controller.qp.DaqpSolver`)."""
 
     def solve(
         self,
@@ -122,6 +127,16 @@ class Solver(Protocol):
         ub: np.ndarray | None,
         initvals: np.ndarray | None = None,
     ) -> np.ndarray | None: ...
+
+
+def one_sided(C: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """lo ≤ C u ≤ hi as G u ≤ h: the rows with a finite upper side, then the negated rows
+    with a finite lower side (for the iCub limits: every joint's upper bound, then every
+    lower one)."""
+    up, down = np.isfinite(hi), np.isfinite(lo)
+    if not down.any():
+        return (C, hi) if up.all() else (C[up], hi[up])
+    return np.concatenate([C[up], -C[down]]), np.concatenate([hi[up], -lo[down]])
 
 
 def weighted_sum(
@@ -205,7 +220,6 @@ class Cascade:
         self._no_basis = np.zeros((n, 0))  # N's placeholder at the first level (unused there)
         self._no_pending = (np.zeros((n, 0)), np.zeros(0), np.zeros(0), 0)  # see `run_levels`
         self._eyes: dict[int, np.ndarray] = {}
-        self._box: tuple = (None,)  # (key, index, sign, number of ub rows), see _box_rows
         self.last_paths: tuple[str, ...] = ()
         """How each level of the last `solve` went: "closed-form", "qp", "active-set", "skipped"."""
 
@@ -252,7 +266,7 @@ class Cascade:
         paths: list[str] = []
         k, n_levels = 0, edges.size - 1
         while True:
-            k, x, N, first, B, d, q, Cu, hu, rank, status, codes = run_levels(
+            k, x, N, first, B, d, q, Cu, lo, hi, rank, status, codes = run_levels(
                 A, b, edges, k, x, N, first, *pending, *rows,
                 self.regularization, self.rank_tol, self.feasibility_tol, self.closed_form)
             paths.extend(_PATHS[c] for c in codes if c >= 0)
@@ -260,7 +274,7 @@ class Cascade:
                 break
             if status == NOT_FINITE:
                 raise BenchError(f"cascade level {k + 1}: A and b must be finite")
-            u, path = self._qp(k + 1, q, Cu, hu, first)
+            u, path = self._qp(k + 1, q, Cu, lo, hi, first)
             paths.append(path)
             if k == n_levels - 1:  # the last level: nothing below needs its free directions
                 x = advance(x, B, d, u, B.shape[1])[0]
@@ -289,7 +303,7 @@ class Cascade:
         ``N`` None means no level was solved yet: x = 0 and every direction is free.
         """
         first = N is None
-        B, d, q, Cu, hu, rank, feasible, finite = level_setup(
+        B, d, q, Cu, lo, hi, rank, feasible, finite = level_setup(
             A, b, x, self._no_basis if first else N, first, last, *rows,
             self.regularization, self.rank_tol, self.feasibility_tol)
         if not finite:
@@ -297,18 +311,29 @@ class Cascade:
         if self.closed_form and feasible:
             u, path = -q, CLOSED_FORM
         else:
-            u, path = self._qp(k, q, Cu, hu, first)
+            u, path = self._qp(k, q, Cu, lo, hi, first)
         # After the last level nothing needs the free directions: lock them all (N empty).
         x, N = advance(x, B, d, u, B.shape[1] if last else rank)
         return x, (None if last else N), path
 
-    def _qp(self, k: int, q: np.ndarray, Cu: np.ndarray, hu: np.ndarray, first: bool) -> tuple[np.ndarray, str]:
-        """Level k's QP in u (min ½‖u‖² + qᵀu s.t. Cu u ≤ hu) by the backend, else by the
-        active-set re-solve; (u, path), or `QPError`."""
-        u, path = self.solver.solve(self._identity(q.size), q, Cu, hu, None, None, None, None, None), QP
+    def _qp(self, k: int, q: np.ndarray, Cu: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+            first: bool) -> tuple[np.ndarray, str]:
+        """Level k's QP in u (min ½‖u‖² + qᵀu s.t. lo ≤ Cu u ≤ hi) by the backend, else by the
+        active-set re-solve; (u, path), or `QPError`. A backend with ``solve_ranged`` (DAQP)
+        takes the ranged rows as they are; any other gets them as one-sided rows G u ≤ h."""
+        P = self._identity(q.size)
+        G = h = None
+        if hasattr(self.solver, "solve_ranged"):
+            u = self.solver.solve_ranged(P, q, Cu, lo, hi)
+        else:
+            G, h = one_sided(Cu, lo, hi)
+            u = self.solver.solve(P, q, G, h, None, None, None, None, None)
+        path = QP
         if u is None:  # a backend failure: start from the rows the higher levels left active
-            working = np.zeros(hu.size, bool) if first else hu <= self.feasibility_tol
-            u, path = self._active_set(q, Cu, hu, working), ACTIVE_SET
+            if G is None:
+                G, h = one_sided(Cu, lo, hi)
+            working = np.zeros(h.size, bool) if first else h <= self.feasibility_tol
+            u, path = self._active_set(q, G, h, working), ACTIVE_SET
         if u is None:
             raise QPError(
                 f"QP solver {self.solver_name!r} found no solution at level {k} "
@@ -398,17 +423,5 @@ class Cascade:
             if v.shape != (n,) or np.isnan(v).any():
                 raise BenchError(f"cascade: {name} must have shape ({n},) without NaN, got {v.shape}")
             bound[name] = v
-        index, sign, n_ub = self._box_rows(np.isfinite(bound["ub"]), np.isfinite(bound["lb"]))
-        box_e = np.concatenate([bound["ub"][index[:n_ub]], -bound["lb"][index[n_ub:]]])
-        return Rows(C, e, norms, index, sign, box_e)
-
-    def _box_rows(self, ub_finite: np.ndarray, lb_finite: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
-        """(index, sign, number of ub rows) of the box rows x_j ≤ ub_j (finite ub_j, sign +1),
-        then −x_j ≤ −lb_j (finite lb_j, sign −1); kept while the pattern of finite entries does
-        not change."""
-        key = (ub_finite.tobytes(), lb_finite.tobytes())
-        if self._box[0] != key:
-            i_ub, i_lb = np.flatnonzero(ub_finite), np.flatnonzero(lb_finite)
-            self._box = (key, np.concatenate([i_ub, i_lb]), np.r_[np.ones(i_ub.size), -np.ones(i_lb.size)],
-                         i_ub.size)
-        return self._box[1:]
+        index = np.flatnonzero(np.isfinite(bound["ub"]) | np.isfinite(bound["lb"]))
+        return Rows(C, e, norms, index, bound["lb"][index], bound["ub"][index])

@@ -13,7 +13,7 @@ function).
 to this file; ``fastmath`` stays off, so the arithmetic is IEEE's, as NumPy's.
 
 Notation as in `bench.controller.cascade`: a level (A, b) solved around x in span(N), the
-constraints C x ≤ e with row norms and the box rows (`bench.controller.cascade.Rows`), ε the
+constraints C x ≤ e with row norms and the ranged box rows (`bench.controller.cascade.Rows`), ε the
 damping; u the level's variable in coordinates where its Hessian is the identity,
 x_new = x + B (d ∘ u).
 """
@@ -25,8 +25,8 @@ from numba import njit
 
 
 @njit(cache=True)
-def level_setup(A, b, x, N, first, last, C, e, row_norms, box_index, box_sign, box_e, eps, rank_tol, tol):
-    """One level's QP in u: min ½‖u‖² + qᵀu s.t. Cu u ≤ hu.
+def level_setup(A, b, x, N, first, last, C, e, row_norms, box_index, box_lo, box_hi, eps, rank_tol, tol):
+    """One level's QP in u: min ½‖u‖² + qᵀu s.t. lo ≤ Cu u ≤ hi.
 
     Args:
         A, b: the level, shapes (m, n) and (m,), C-contiguous.
@@ -36,37 +36,41 @@ def level_setup(A, b, x, N, first, last, C, e, row_norms, box_index, box_sign, b
         first, last: whether this is the hierarchy's first (x = 0, N = I) or last level
             (nothing below needs its null space).
         C, e, row_norms: general constraint rows C x ≤ e, shapes (p, n), (p,), (p,).
-        box_index, box_sign, box_e: box rows sign_i · x[index_i] ≤ box_e_i, shapes (q,).
+        box_index, box_lo, box_hi: box rows box_lo_i ≤ x[index_i] ≤ box_hi_i, shapes (q,)
+            (±inf where a side is unbounded).
         eps, rank_tol, tol: damping, relative rank tolerance, feasibility tolerance.
 
     Returns:
-        (B, d, q, Cu, hu, rank, feasible, finite). finite is False if A or b holds a NaN or an
-        infinity (then nothing else is computed: empty arrays). Otherwise B (n, r') spans the
-        free directions, the level's own first and its null space after them, scaled by d
-        (r',) so that the level's Hessian is the identity in u (see `_level_basis`); Cu, hu
-        the rows (general, then box) still live in span(N) (rows N has zeroed are constants,
+        (B, d, q, Cu, lo, hi, rank, feasible, finite). finite is False if A or b holds a NaN
+        or an infinity (then nothing else is computed: empty arrays). Otherwise B (n, r')
+        spans the free directions, the level's own first and its null space after them,
+        scaled by d (r',) so that the level's Hessian is the identity in u (see
+        `_level_basis`); lo ≤ Cu u ≤ hi the rows (general, lo = −inf, then box: one ranged
+        row per bounded variable) still live in span(N) (rows N has zeroed are constants,
         satisfied by x); rank the number of directions this level locks (B[:, rank:] is an
         orthonormal basis of the rest); feasible whether u = −q, the unconstrained minimizer,
         satisfies every row within ``tol`` (then it is the QP's solution too).
     """
     if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
         empty = np.zeros(0)
-        return np.zeros((A.shape[1], 0)), empty, empty, np.zeros((0, 0)), empty, 0, False, False
+        return np.zeros((A.shape[1], 0)), empty, empty, np.zeros((0, 0)), empty, empty, 0, False, False
     B, d, rank = _level_basis(A, N, first, last, eps, rank_tol)
     # x_new = x + B (d ∘ u) makes the level's Hessian the identity in u:
     # ½‖A x_new − b‖² + ½ε‖x_new‖² = ½‖u‖² + qᵀu + const, q = d ∘ Bᵀ(Aᵀ(A x − b) + ε x).
     q = d * (B.T @ (A.T @ (A @ x - b) + eps * x))
 
-    # Every row in u: (C B) ∘ d, the box rows gathered (± rows of B, exactly what the product
-    # with their ±1 rows gives). Rows N has zeroed (below rank_tol of their norm) are
-    # constants, satisfied by x: dropped after the first level. The right-hand sides are
-    # clipped at 0 there: u = 0 (the higher levels' solution) stays feasible although their
-    # solver may have left an active row violated by its tolerance. Loops rather than array
-    # expressions: no temporary per row.
+    # Every row in u: (C B) ∘ d, the box rows gathered (rows of B, exactly what the product
+    # with their unit rows gives). A box row is ranged, lo ≤ x_j ≤ hi, rather than a pair of
+    # rows x_j ≤ hi and −x_j ≤ −lo: half the rows to build, test and hand to the backend.
+    # Rows N has zeroed (below rank_tol of their norm) are constants, satisfied by x: dropped
+    # after the first level. The bounds are clipped at 0 there (hi ≥ 0 ≥ lo): u = 0 (the
+    # higher levels' solution) stays feasible although their solver may have left an active
+    # row violated by its tolerance. Loops rather than array expressions: no temporary per row.
     p, n_box, free = C.shape[0], box_index.size, B.shape[1]
     CB = C @ B if p > 0 else np.empty((0, free))  # the controller passes no general rows
     Cu = np.empty((p + n_box, free))
-    hu = np.empty(p + n_box)
+    lo = np.empty(p + n_box)
+    hi = np.empty(p + n_box)
     kept = 0
     for i in range(p):
         norm2 = 0.0
@@ -75,21 +79,24 @@ def level_setup(A, b, x, N, first, last, C, e, row_norms, box_index, box_sign, b
         if first or norm2 > (rank_tol * row_norms[i]) ** 2:
             for j in range(free):
                 Cu[kept, j] = CB[i, j] * d[j]
-            hu[kept] = e[i] if first else max(e[i] - np.dot(C[i], x), 0.0)
+            lo[kept] = -np.inf
+            hi[kept] = e[i] if first else max(e[i] - np.dot(C[i], x), 0.0)
             kept += 1
     for i in range(n_box):
-        row, sign = box_index[i], box_sign[i]
+        row = box_index[i]
         norm2 = 0.0
         for j in range(free):
             norm2 += B[row, j] * B[row, j]
         if first or norm2 > rank_tol ** 2:
             for j in range(free):
-                Cu[kept, j] = sign * B[row, j] * d[j]
-            hu[kept] = box_e[i] if first else max(box_e[i] - sign * x[row], 0.0)
+                Cu[kept, j] = B[row, j] * d[j]
+            lo[kept] = box_lo[i] if first else min(box_lo[i] - x[row], 0.0)
+            hi[kept] = box_hi[i] if first else max(box_hi[i] - x[row], 0.0)
             kept += 1
-    Cu, hu = Cu[:kept], hu[:kept]
-    feasible = not np.any(Cu @ q < -(hu + tol))
-    return B, d, q, Cu, hu, rank, feasible, True
+    Cu, lo, hi = Cu[:kept], lo[:kept], hi[:kept]
+    v = Cu @ q  # the rows at u = −q are −v
+    feasible = not (np.any(v < -(hi + tol)) or np.any(v > tol - lo))
+    return B, d, q, Cu, lo, hi, rank, feasible, True
 
 
 @njit(cache=True)
@@ -210,7 +217,7 @@ DONE, NEEDS_QP, NOT_FINITE = 0, 1, 2
 
 @njit(cache=True)
 def run_levels(A, b, edges, k, x, N, first, pending_B, pending_d, pending_u, pending_rank,
-               C, e, row_norms, box_index, box_sign, box_e, eps, rank_tol, tol, closed_form):
+               C, e, row_norms, box_index, box_lo, box_hi, eps, rank_tol, tol, closed_form):
     """The levels k, k+1, ... of a stacked hierarchy, as far as they go in closed form.
 
     Why one call for several levels: a level's own algebra costs 10–20 µs, and calling the
@@ -226,11 +233,11 @@ def run_levels(A, b, edges, k, x, N, first, pending_B, pending_d, pending_u, pen
         pending_B, pending_d, pending_u, pending_rank: a level solved by a QP just before
             (its B, d, its solution u, and the directions it locks), advanced first; an empty
             ``pending_u`` means none.
-        C ... box_e: the constraint rows (`bench.controller.cascade.Rows`); eps, rank_tol, tol
+        C ... box_hi: the constraint rows (`bench.controller.cascade.Rows`); eps, rank_tol, tol
             as in `level_setup`; closed_form: whether the closed-form shortcut is allowed.
 
     Returns:
-        (k, x, N, first, B, d, q, Cu, hu, rank, status, codes): status DONE (every level run;
+        (k, x, N, first, B, d, q, Cu, lo, hi, rank, status, codes): status DONE (every level run;
         x is the solution), NEEDS_QP (level k's QP, set up as `level_setup` returns it, is the
         caller's to solve) or NOT_FINITE (level k holds a NaN or an infinity); codes[i] is
         SKIPPED_LEVEL or CLOSED_FORM_LEVEL for each level run here, −1 for the others.
@@ -248,14 +255,14 @@ def run_levels(A, b, edges, k, x, N, first, pending_B, pending_d, pending_u, pen
             k += 1
             continue
         last = k == n_levels - 1
-        B, d, q, Cu, hu, rank, feasible, finite = level_setup(
-            Ak, bk, x, N, first, last, C, e, row_norms, box_index, box_sign, box_e, eps, rank_tol, tol)
+        B, d, q, Cu, lo, hi, rank, feasible, finite = level_setup(
+            Ak, bk, x, N, first, last, C, e, row_norms, box_index, box_lo, box_hi, eps, rank_tol, tol)
         if not finite:
-            return k, x, N, first, B, d, q, Cu, hu, rank, NOT_FINITE, codes
+            return k, x, N, first, B, d, q, Cu, lo, hi, rank, NOT_FINITE, codes
         if not (closed_form and feasible):
-            return k, x, N, first, B, d, q, Cu, hu, rank, NEEDS_QP, codes
+            return k, x, N, first, B, d, q, Cu, lo, hi, rank, NEEDS_QP, codes
         x, N = advance(x, B, d, -q, B.shape[1] if last else rank)
         first = False
         codes[k] = CLOSED_FORM_LEVEL
         k += 1
-    return k, x, N, first, N, empty, empty, np.zeros((0, 0)), empty, 0, DONE, codes
+    return k, x, N, first, N, empty, empty, np.zeros((0, 0)), empty, empty, 0, DONE, codes

@@ -95,7 +95,7 @@ class StackController:
         self._dq_max = self.velocity_limit * self.dt
         self._lb = np.full(self.model.nv, -np.inf)  # floating base: unbounded
         self._ub = np.full(self.model.nv, np.inf)
-        self._bound_rhs = np.zeros(2 * len(ids))  # (ub, −lb) of the joints, see `joint_bounds`
+        self._dq_lo, self._dq_hi = np.zeros(len(ids)), np.zeros(len(ids))  # see `joint_bounds`
         self.timings: dict[str, float] | None = None  # stage -> seconds, when profiling
 
     def reset(self, qpos: np.ndarray) -> np.ndarray:
@@ -122,16 +122,15 @@ class StackController:
         """Box bounds on dq (rad per control period): joint ranges less the margin, approached
         at `limit_gain` of the remaining distance per step (mink's ConfigurationLimit rule), and
         the velocity limit. A joint already outside its margin is pushed back, never trapped."""
-        nj = self.joint_dof.size
-        self._refill_bound_rhs()
-        self._ub[self.joint_dof] = self._bound_rhs[:nj]
-        self._lb[self.joint_dof] = -self._bound_rhs[nj:]
+        self._refill_joint_bounds()
+        self._ub[self.joint_dof] = self._dq_hi
+        self._lb[self.joint_dof] = self._dq_lo
         return self._lb, self._ub
 
-    def _refill_bound_rhs(self) -> None:
-        """The joints' (ub, −lb) of `bounds` into ``self._bound_rhs``, in place."""
+    def _refill_joint_bounds(self) -> None:
+        """The joints' lb and ub of `bounds` into ``self._dq_lo`` and ``self._dq_hi``, in place."""
         joint_bounds(self.configuration.q, self.joint_qpos, self._q_low, self._q_high, self.limit_gain,
-                     self._dq_max, self._bound_rhs)
+                     self._dq_max, self._dq_lo, self._dq_hi)
 
     def inequalities(self) -> tuple[np.ndarray, np.ndarray]:
         G, h = [], []
@@ -158,13 +157,12 @@ class HQPController(StackController):
             self.cascade = self.solver.hierarchy(self.model.nv, self.damping)
         else:
             self.cascade = Cascade(self.model.nv, self.solver, regularization=self.damping)
-            # The limits as the cascade's box rows, built once: x_j ≤ ub_j then −x_j ≤ −lb_j
-            # for the joints (in the robot's joint order: by dof on iCub, as `Cascade.solve`
-            # orders them), right-hand sides refilled in place every step. The floating base
-            # stays unbounded.
-            nv, nj = self.model.nv, self.joint_dof.size
-            self._limit_rows = Rows(np.zeros((0, nv)), np.zeros(0), np.zeros(0), np.r_[self.joint_dof, self.joint_dof],
-                                    np.r_[np.ones(nj), -np.ones(nj)], self._bound_rhs)
+            # The limits as the cascade's box rows, built once: lb_j ≤ x_j ≤ ub_j for the joints
+            # (in the robot's joint order: by dof on iCub, as `Cascade.solve` orders them),
+            # the bounds refilled in place every step. The floating base stays unbounded.
+            nv = self.model.nv
+            self._limit_rows = Rows(np.zeros((0, nv)), np.zeros(0), np.zeros(0), self.joint_dof.astype(np.int64),
+                                    self._dq_lo, self._dq_hi)
         # Every level's (A, b) is a row block of one preallocated stack. Each task fills its
         # Jacobian and error rows into one source buffer, and one compiled call selects and
         # weights them all (`gather_rows`). Costs and gains are read here, once.
@@ -204,8 +202,8 @@ class HQPController(StackController):
         levels = self.level_rows()
         if self._limit_rows is None:  # a native hierarchy solver: the bounds as vectors
             lb, ub = self.bounds()
-        else:  # the cascade's box rows: their right-hand sides refilled in place
-            self._refill_bound_rhs()
+        else:  # the cascade's box rows: their bounds refilled in place
+            self._refill_joint_bounds()
         if timing:
             t1 = time.perf_counter()
             self.timings["tasks"] = self.timings.get("tasks", 0.0) + t1 - t0
@@ -245,17 +243,15 @@ class WeightedController(StackController):
 
 
 @njit(cache=True)
-def joint_bounds(q, joint_qpos, q_low, q_high, gain, dq_max, out):
-    """The joints' dq bounds (rad per control period, see `StackController.bounds`): out[:nj]
-    = ub, out[nj:] = −lb, for the joints at qpos addresses `joint_qpos` (nj of them).
+def joint_bounds(q, joint_qpos, q_low, q_high, gain, dq_max, lo_out, hi_out):
+    """The joints' dq bounds (rad per control period, see `StackController.bounds`), lb into
+    ``lo_out`` and ub into ``hi_out``, for the joints at qpos addresses `joint_qpos`.
     Compiled: in NumPy these are ~8 small calls (~9 µs) per control step."""
-    nj = joint_qpos.size
-    for i in range(nj):
+    for i in range(joint_qpos.size):
         qi = q[joint_qpos[i]]
         hi = min(gain * (q_high[i] - qi), dq_max)
-        lo = min(max(gain * (q_low[i] - qi), -dq_max), hi)
-        out[i] = hi
-        out[nj + i] = -lo
+        hi_out[i] = hi
+        lo_out[i] = min(max(gain * (q_low[i] - qi), -dq_max), hi)
 
 
 @njit(cache=True)

@@ -102,6 +102,7 @@ class DaqpSolver:
     def __init__(self, **options: Any) -> None:
         self.options = dict(options)
         self._senses: dict[tuple[int, int, int], tuple[np.ndarray, np.ndarray]] = {}
+        self._ranged_senses: dict[int, np.ndarray] = {}  # rows -> zeros: plain inequality rows
 
     def __repr__(self) -> str:
         return f"DaqpSolver(**{self.options!r})"
@@ -149,6 +150,21 @@ class DaqpSolver:
             blower = lower
             M = G if mi else (A if me else np.zeros((0, n)))
         x, _, exitflag, _ = daqp.solve(P, q, M, upper, blower, sense, **self.options)
+        if exitflag <= 0 or x is None or not np.isfinite(x).all():
+            return None
+        return x
+
+
+    def solve_ranged(self, P: np.ndarray, q: np.ndarray, C: np.ndarray, lo: np.ndarray,
+                     hi: np.ndarray) -> np.ndarray | None:
+        """min ½xᵀPx + qᵀx s.t. lo ≤ Cx ≤ hi (±inf: an open side), or None: DAQP's own form
+        of a row (upper and lower bound), so a variable bounded on both sides is one row, not
+        two. A cascade level's rows are C-contiguous floats, as DAQP reads them."""
+        m = C.shape[0]
+        sense = self._ranged_senses.get(m)
+        if sense is None:
+            sense = self._ranged_senses[m] = np.zeros(m, dtype=c_int)
+        x, _, exitflag, _ = daqp.solve(P, q, C, hi, lo, sense, **self.options)
         if exitflag <= 0 or x is None or not np.isfinite(x).all():
             return None
         return x

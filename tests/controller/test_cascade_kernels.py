@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import qpsolvers
 
-from bench.controller.cascade import Cascade, Rows
+from bench.controller.cascade import Cascade, Rows, one_sided
 from bench.controller.cascade_kernels import _level_basis, advance, level_setup
 from bench.controller.qp import DaqpSolver
 
@@ -32,12 +32,11 @@ def box(n, bound=0.3, n_base=2):
 
 def box_as_rows(n, as_indices):
     """`box` as the kernels' constraint arguments (`bench.controller.cascade.Rows`): dense
-    general rows, or box rows given by index and sign (the cascade's form for lb, ub)."""
+    general rows, or ranged box rows given by index (the cascade's form for lb, ub)."""
     C, e, norms = box(n)
     if as_indices:
-        index = np.r_[np.arange(2, n), np.arange(2, n)]
-        sign = np.r_[np.ones(n - 2), -np.ones(n - 2)]
-        return Rows(np.zeros((0, n)), np.zeros(0), np.zeros(0), index, sign, e)
+        bound = np.full(n - 2, e[0])
+        return Rows(np.zeros((0, n)), np.zeros(0), np.zeros(0), np.arange(2, n), -bound, bound)
     return Rows(C, e, norms, np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))
 
 
@@ -105,11 +104,12 @@ def test_compiled_levels_match_the_python_source(seed):
                               (level_setup.py_func, advance.py_func, box_as_rows(n, True))):
         x, N = np.zeros(n), np.zeros((n, 0))
         for k, (A, b) in enumerate(levels):
-            B, d, q, Cu, hu, rank, feasible, finite = setup(A, b, x, N, k == 0, k == len(levels) - 1, *rows,
-                                                             EPS, RANK_TOL, TOL)
+            B, d, q, Cu, lo, hi, rank, feasible, finite = setup(A, b, x, N, k == 0, k == len(levels) - 1, *rows,
+                                                                 EPS, RANK_TOL, TOL)
             assert finite
-            assert Cu.shape[1] == q.size and hu.size == Cu.shape[0]
-            u = -q if feasible else qpsolvers.solve_qp(np.eye(q.size), q, Cu, hu, solver="daqp")
+            assert Cu.shape[1] == q.size and lo.size == hi.size == Cu.shape[0]
+            G, h = one_sided(Cu, lo, hi)
+            u = -q if feasible else qpsolvers.solve_qp(np.eye(q.size), q, G, h, solver="daqp")
             x, N = step(x, B, d, u, rank)
         results.append((x, N @ N.T))
     (x_jit, P_jit), *others = results
