@@ -11,9 +11,9 @@
   integration), QP, and bookkeeping (the rest), from the controller's stage timers.
 - `solvers`: each qpsolvers backend on the cascade problems of `samples` control steps of the
   roll-out: median time per control step and largest deviation of dq from daqp's.
-- `solver_rollouts`: one whole roll-out of the start with each backend (F, failure, wall
-  time): a backend can fail where its own trajectory leads, which the table above, sampled
-  along daqp's, does not see.
+- `solver_rollouts`: one whole roll-out of the start with each backend (F, failure, levels
+  re-solved by the controller's fallback solver, wall time): a backend can fail where its own
+  trajectory leads, which the table above, sampled along daqp's, does not see.
 - `peer`: `mink.solve_ik` on the same tasks as one weighted QP (the soft stack), time per
   control step at the same states, beside ours (tasks + cascade).
 - `rollouts_per_s`: throughput of independent roll-outs on all cores (joblib, one problem per
@@ -124,16 +124,18 @@ def solver_table(problem, states: list) -> dict:
 
 
 def solver_rollouts(overrides: list[str]) -> dict:
-    """One whole roll-out of the start with each backend: F, why it failed (None if it did
-    not) and its wall time. The per-step table samples states along daqp's own trajectory, so
-    a backend that fails where its own trajectory leads shows only here."""
+    """One whole roll-out of the start with each backend, as the controller runs it (levels the
+    backend fails go to its fallback solver): F, why it failed (None if it did not), how many
+    levels fell back, and its wall time. The per-step table samples states along daqp's own
+    trajectory, so a backend that fails where its own trajectory leads shows only here."""
     out = {}
     for name in SOLVERS:
         problem, _ = build(load_config([*overrides, f"solver={name}"]))
         t0 = time.perf_counter()
         outcome = problem.simulate(problem.x0)
         out[name] = {"F": outcome.evaluation.f, "failure": outcome.record.failure,
-                     "wall_s": time.perf_counter() - t0}
+                     "qp_fallbacks": outcome.record.info.get("qp_fallbacks", 0),
+                     "control_steps": outcome.record.n_simulated, "wall_s": time.perf_counter() - t0}
     return out
 
 
@@ -274,8 +276,9 @@ def main(argv: list[str]) -> int:
     print("solvers (us per control step, max |dq - daqp|): "
           + ", ".join(f"{k} {v['us_per_step']:.0f} ({float('nan') if v['max_deviation'] is None else v['max_deviation']:.1e}, {v['failures']} failed)"
                        for k, v in perf["solvers"].items()))
-    print("one roll-out per solver (F, or where it failed): "
-          + ", ".join(f"{k} {v['F']:.2f}" + (f" (failed: {v['failure']})" if v["failure"] else "")
+    print("one roll-out per solver (F, levels re-solved by the fallback, or where it failed): "
+          + ", ".join(f"{k} {v['F']:.2f} ({v['qp_fallbacks']} fell back)"
+                      + (f" (failed: {v['failure']})" if v["failure"] else "")
                       for k, v in perf["solver_rollouts"].items()))
     print(f"peer: mink.solve_ik {perf['peer']['mink_solve_ik_us_per_step']:.0f} us per step, "
           f"ours (tasks + cascade) {perf['peer']['ours_us_per_step']:.0f} us")

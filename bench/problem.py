@@ -86,6 +86,7 @@ class LiftProblem:
         info = {"failure": record.failure} if record.failure else {}
         if record.stopped:
             info["stopped"] = record.stopped
+        info.update(record.info)  # e.g. qp_fallbacks: levels the QP backend failed, re-solved by the fallback
         if record.failure:  # a failed roll-out is infeasible whatever its margins say
             margins["standing_height"] = max(margins["standing_height"], 0.0) + self.failure_margin
         g = np.array([margins[n] for n in self.constraint_names])

@@ -128,6 +128,7 @@ class Rollout:
         d.qpos[:] = self.robot.qpos0
         mujoco.mj_forward(m, d)
         q_ref = self.controller.reset(self.robot.qpos0)
+        fallbacks = self.controller.qp_fallbacks
 
         nj = len(self.robot.joints)
         root_pos = np.zeros((n, 3))
@@ -204,9 +205,10 @@ class Rollout:
             # feet leave the floor, and charging those made a fall look 4x cheaper than a lift).
             torque[k_done:] = self.robot.effort_limit
         times = np.arange(n) * self.controller.dt
+        fallbacks = self.controller.qp_fallbacks - fallbacks
         return Record(times, {k: np.asarray(v) for k, v in references.items()}, root_pos, tilt, com, palms,
                       torque, limit_torque, joint_pos, ctrl, payload, grasp_step, failure,
-                      stopped=stopped, n_simulated=k_done)
+                      info={"qp_fallbacks": fallbacks} if fallbacks else {}, stopped=stopped, n_simulated=k_done)
 
     def _in_grasp_region(self, palms: np.ndarray) -> bool:
         """Both palm points (rows of `palms`, m, world frame) in the grasp region (Eqs. 15–16)."""

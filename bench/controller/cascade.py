@@ -40,11 +40,14 @@ Robustness:
   solver left an active constraint violated by its tolerance. Only the first level can be
   infeasible.
 - Bounds active at a higher level often pin a lower level's feasible set to (nearly) a point
-  with no interior: degenerate, and quadprog, proxqp, clarabel or osqp then fail now and then.
-  When the backend fails, the level is re-solved by a few primal-dual active-set steps from
-  the rows the higher levels left active (exact equality-constrained solves, cheap since the
-  Hessian is I), and the result is kept only if it passes the KKT test (primal feasibility,
-  and λ ≥ 0 found by NNLS so dependent rows are fine); otherwise `QPError`.
+  with no interior: degenerate, and quadprog, proxqp, clarabel or osqp then fail now and then
+  (over whole roll-outs, often enough to end them). When the backend fails, the level goes to
+  the ``fallback`` solver if one is given (the controller's default: DAQP, a dual active-set
+  method that handles these; path "fallback", counted in `fallbacks`), and if that fails too
+  (or there is none) it is re-solved by a few primal-dual active-set steps from the rows the
+  higher levels left active (exact equality-constrained solves, cheap since the Hessian is I),
+  kept only if it passes the KKT test (primal feasibility, and λ ≥ 0 found by NNLS so
+  dependent rows are fine); otherwise `QPError`.
 
 Fast path: when the level's unconstrained minimizer (damped least squares, read off the same
 factorization) satisfies every constraint within ``feasibility_tol``, it is the constrained
@@ -69,6 +72,7 @@ from bench.errors import BenchError
 
 CLOSED_FORM = "closed-form"
 QP = "qp"
+FALLBACK = "fallback"
 ACTIVE_SET = "active-set"
 SKIPPED = "skipped"
 _PATHS = {SKIPPED_LEVEL: SKIPPED, CLOSED_FORM_LEVEL: CLOSED_FORM}  # run_levels' codes
@@ -187,7 +191,9 @@ class Cascade:
         re-solve (see the module docstring).
     active_set_iter
         Working-set changes the active-set re-solve may make before giving up (0: never
-        re-solve; a backend failure is then a `QPError` at once).
+        re-solve; a backend failure the fallback does not mend is then a `QPError` at once).
+    fallback
+        A second solver (same seam) for the levels the backend fails; None: none.
     """
 
     def __init__(
@@ -200,6 +206,7 @@ class Cascade:
         feasibility_tol: float = 1e-9,
         kkt_tol: float = 1e-9,
         active_set_iter: int = 20,
+        fallback: Solver | None = None,
     ) -> None:
         if n < 1:
             raise BenchError(f"cascade: n must be >= 1, got {n}")
@@ -217,11 +224,15 @@ class Cascade:
         self.feasibility_tol = float(feasibility_tol)
         self.kkt_tol = float(kkt_tol)
         self.active_set_iter = int(active_set_iter)
+        self.fallback = fallback
+        self.fallbacks = 0
+        """Levels the backend failed and the fallback solved, since this cascade was built."""
         self._no_basis = np.zeros((n, 0))  # N's placeholder at the first level (unused there)
         self._no_pending = (np.zeros((n, 0)), np.zeros(0), np.zeros(0), 0)  # see `run_levels`
         self._eyes: dict[int, np.ndarray] = {}
         self.last_paths: tuple[str, ...] = ()
-        """How each level of the last `solve` went: "closed-form", "qp", "active-set", "skipped"."""
+        """How each level of the last `solve` went: "closed-form", "qp", "fallback", "active-set",
+        "skipped"."""
 
     @property
     def solver_name(self) -> str:
@@ -319,19 +330,13 @@ class Cascade:
     def _qp(self, k: int, q: np.ndarray, Cu: np.ndarray, lo: np.ndarray, hi: np.ndarray,
             first: bool) -> tuple[np.ndarray, str]:
         """Level k's QP in u (min ½‖u‖² + qᵀu s.t. lo ≤ Cu u ≤ hi) by the backend, else by the
-        active-set re-solve; (u, path), or `QPError`. A backend with ``solve_ranged`` (DAQP)
-        takes the ranged rows as they are; any other gets them as one-sided rows G u ≤ h."""
-        P = self._identity(q.size)
-        G = h = None
-        if hasattr(self.solver, "solve_ranged"):
-            u = self.solver.solve_ranged(P, q, Cu, lo, hi)
-        else:
+        fallback solver, else by the active-set re-solve; (u, path), or `QPError`."""
+        u, path = self._backend_solve(self.solver, q, Cu, lo, hi), QP
+        if u is None and self.fallback is not None:
+            u, path = self._backend_solve(self.fallback, q, Cu, lo, hi), FALLBACK
+            self.fallbacks += u is not None
+        if u is None:  # start from the rows the higher levels left active
             G, h = one_sided(Cu, lo, hi)
-            u = self.solver.solve(P, q, G, h, None, None, None, None, None)
-        path = QP
-        if u is None:  # a backend failure: start from the rows the higher levels left active
-            if G is None:
-                G, h = one_sided(Cu, lo, hi)
             working = np.zeros(h.size, bool) if first else h <= self.feasibility_tol
             u, path = self._active_set(q, G, h, working), ACTIVE_SET
         if u is None:
@@ -340,6 +345,16 @@ class Cascade:
                 "(infeasible constraints or solver failure)"
             )
         return u, path
+
+    def _backend_solve(self, solver: Solver, q: np.ndarray, Cu: np.ndarray, lo: np.ndarray,
+                       hi: np.ndarray) -> np.ndarray | None:
+        """A solver's u for the level QP, or None: a backend with ``solve_ranged`` (DAQP) takes
+        the ranged rows as they are; any other gets them as one-sided rows G u ≤ h."""
+        P = self._identity(q.size)
+        if hasattr(solver, "solve_ranged"):
+            return solver.solve_ranged(P, q, Cu, lo, hi)
+        G, h = one_sided(Cu, lo, hi)
+        return solver.solve(P, q, G, h, None, None, None, None, None)
 
     def _identity(self, k: int) -> np.ndarray:
         """The level's Hessian in u, I (k, k), kept per size: no backend writes into it (DAQP's

@@ -52,10 +52,13 @@ class StackController:
         limit_gain: mink ConfigurationLimit gain in (0, 1].
         damping: Tikhonov regularization of every QP (units of dq squared).
         solver: a QP solver object with `solve(P, q, G, h, A, b, lb, ub, initvals)`.
+        fallback: a second QP solver (an object, or its config with `_target_`) for the QPs
+            `solver` fails (see `bench.controller.cascade`); None: none.
     """
 
     def __init__(self, stack: str, tasks: Mapping[str, Any], dt: float, velocity_limit: float,
-                 position_margin: float, limit_gain: float, damping: float, solver: Any):
+                 position_margin: float, limit_gain: float, damping: float, solver: Any,
+                 fallback: Any = None):
         self.stack = parse_stack(stack, known=list(tasks))
         self.dt = dt
         self.velocity_limit = velocity_limit
@@ -63,6 +66,10 @@ class StackController:
         self.limit_gain = limit_gain
         self.damping = damping
         self.solver = solver
+        if isinstance(fallback, (Mapping, DictConfig)):
+            fallback = instantiate(fallback, _convert_="all")
+        self.fallback = fallback
+        self._fallbacks = 0  # QPs the solver failed and the fallback solved (see qp_fallbacks)
         # Task configs stay plain data until `bind` (the controller is built with Hydra's
         # `_recursive_=False`): a task needs its name and the robot before it can exist.
         self.task_configs = OmegaConf.to_container(tasks) if isinstance(tasks, DictConfig) else dict(tasks)
@@ -144,6 +151,12 @@ class StackController:
     def solve(self) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    @property
+    def qp_fallbacks(self) -> int:
+        """QPs so far (cascade levels, or weighted QPs) that the backend failed and the
+        fallback solver solved."""
+        return self._fallbacks
+
 
 class HQPController(StackController):
     """Strict priorities: level k never degrades the optimum of levels 1..k-1."""
@@ -156,7 +169,7 @@ class HQPController(StackController):
         if hasattr(self.solver, "hierarchy"):
             self.cascade = self.solver.hierarchy(self.model.nv, self.damping)
         else:
-            self.cascade = Cascade(self.model.nv, self.solver, regularization=self.damping)
+            self.cascade = Cascade(self.model.nv, self.solver, regularization=self.damping, fallback=self.fallback)
             # The limits as the cascade's box rows, built once: lb_j ≤ x_j ≤ ub_j for the joints
             # (in the robot's joint order: by dof on iCub, as `Cascade.solve` orders them),
             # the bounds refilled in place every step. The floating base stays unbounded.
@@ -187,6 +200,10 @@ class HQPController(StackController):
         edges = np.cumsum([0] + [sum(len(t.cost) for t in level) for level in self.levels])
         self._edges = edges.astype(np.int64)
         self._level_views = [(self._A[i:j], self._b[i:j]) for i, j in zip(edges[:-1], edges[1:])]
+
+    @property
+    def qp_fallbacks(self) -> int:
+        return getattr(self.cascade, "fallbacks", 0)  # a native hierarchy solver has none
 
     def level_rows(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Every level's (A, b) at the current configuration and targets (the arrays are
@@ -237,6 +254,9 @@ class WeightedController(StackController):
     def solve(self) -> np.ndarray:
         problem = mink.build_ik(self.configuration, self.tasks, self.dt, self.damping, self.limits)
         dq = self.solver.solve(problem.P, problem.q, problem.G, problem.h, None, None, None, None)
+        if dq is None and self.fallback is not None:
+            dq = self.fallback.solve(problem.P, problem.q, problem.G, problem.h, None, None, None, None)
+            self._fallbacks += dq is not None
         if dq is None:
             raise BenchError(f"controller: the weighted QP has no solution ({self.solver})")
         return dq

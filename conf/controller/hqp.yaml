@@ -11,6 +11,10 @@ velocity_limit: 3.0      # rad/s; the URDF's 100 rad/s is a placeholder
 position_margin: 0.05    # rad kept from the joint ranges: the physical stops stay outside the QP limits
 limit_gain: 0.5          # mink ConfigurationLimit gain (fraction of the distance to a limit per step)
 damping: 1.0e-06         # Tikhonov term of every QP (rad^2)
+# A level the QP backend (solver=) fails is re-solved by `fallback` (DAQP, as solver=daqp); null:
+# none, and only the cascade's active-set re-solve stands between a backend failure and the end
+# of the roll-out. Roll-outs record how many levels fell back.
+fallback: {_target_: bench.controller.qp.DaqpSolver, primal_tol: 1.0e-09}
 tasks:                   # name -> task (or list of parts); costs multiply the residual rows
   l_foot: {_target_: bench.controller.tasks.FrameTask, frame: l_sole, cost: 1.0}
   r_foot: {_target_: bench.controller.tasks.FrameTask, frame: r_sole, cost: 1.0}

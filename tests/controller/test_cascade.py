@@ -16,7 +16,7 @@ from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
 from bench.controller.bench_solvers import make_problem
-from bench.controller.cascade import ACTIVE_SET, CLOSED_FORM, QP, SKIPPED, Cascade, QPError
+from bench.controller.cascade import ACTIVE_SET, CLOSED_FORM, FALLBACK, QP, SKIPPED, Cascade, QPError
 from bench.controller.cascade import weighted_sum
 from bench.controller.qp import DaqpSolver, QpsolversSolver
 from bench.errors import BenchError
@@ -237,6 +237,23 @@ def test_backend_failure_recovered_by_active_set():
     strict = Cascade(12, stalling, active_set_iter=0)
     with pytest.raises(QPError, match="'osqp' found no solution at level 2"):
         strict.solve(levels, **cons)
+
+
+def test_backend_failure_goes_to_the_fallback_solver():
+    """The same stalling backend with a fallback solver: every level it fails is solved by the
+    fallback (path "fallback", counted), exactly as the fallback alone would; a fallback that
+    fails too leaves the active-set re-solve."""
+    stalling = QpsolversSolver("osqp", max_iter=1, raise_error=False)
+    reference = Cascade(12, solver("daqp"), closed_form=False)
+    cascade = Cascade(12, stalling, closed_form=False, fallback=DaqpSolver(primal_tol=1e-9))
+    for i, seed in enumerate(SEEDS, start=1):
+        levels, cons = problem(seed)
+        assert np.array_equal(cascade.solve(levels, **cons), reference.solve(levels, **cons))
+        assert cascade.last_paths == (FALLBACK, FALLBACK) and cascade.fallbacks == 2 * i
+    both_stall = Cascade(12, stalling, closed_form=False, fallback=stalling)
+    levels, cons = problem(SEEDS[0])
+    np.testing.assert_allclose(both_stall.solve(levels, **cons), reference.solve(levels, **cons), atol=1e-9)
+    assert both_stall.last_paths == (ACTIVE_SET, ACTIVE_SET) and both_stall.fallbacks == 0
 
 
 @pytest.mark.parametrize("name", SOLVERS)

@@ -6,6 +6,7 @@ from hydra.utils import instantiate
 
 from bench.config import load_config
 from bench.controller.cascade import Cascade
+from bench.pipeline import build
 
 SOLVERS = ["daqp", "quadprog", "proxqp", "clarabel", "osqp"]
 
@@ -60,8 +61,6 @@ def test_level_two_never_degrades_level_one(mid_squat, name):
 
 
 def test_hqp_and_weighted_run_the_same_roll_out():
-    from bench.pipeline import build
-
     strict = build(load_config(["init=r1"]))[0]
     soft = build(load_config(["init=r1", "controller=weighted"]))[0]
     a, b = strict.simulate(strict.x0), soft.simulate(soft.x0)
@@ -83,3 +82,21 @@ def test_level_rows_are_each_tasks_mink_residual(problem_r1):
         np.testing.assert_allclose(A, A_ref, rtol=1e-15, atol=0)
         np.testing.assert_allclose(b, b_ref, rtol=1e-15, atol=0)
         assert np.abs(b).max() > 0  # the tracked references pull: not a trivially zero level
+
+
+
+def test_a_fragile_backend_finishes_the_roll_out_through_the_fallback():
+    """quadprog fails on degenerate lower levels of r1 (from its second control step on):
+    with the controller's default fallback (DAQP) the roll-out finishes, says how many levels
+    fell back, and lands near daqp's F; without a fallback it ends at a controller failure."""
+    outcomes = {}
+    for name, extra in (("daqp", []), ("quadprog", ["solver=quadprog"]),
+                        ("bare", ["solver=quadprog", "controller.fallback=null"])):
+        problem = build(load_config(["init=r1", *extra]))[0]
+        outcomes[name] = problem.simulate(problem.x0)
+    fell_back = outcomes["quadprog"].record.info.get("qp_fallbacks", 0)
+    assert outcomes["quadprog"].record.failure is None and fell_back > 0
+    assert outcomes["quadprog"].evaluation.info["qp_fallbacks"] == fell_back
+    assert "qp_fallbacks" not in outcomes["daqp"].record.info
+    assert abs(outcomes["quadprog"].evaluation.f - outcomes["daqp"].evaluation.f) < 0.01 * outcomes["daqp"].evaluation.f
+    assert "controller failed" in outcomes["bare"].record.failure
