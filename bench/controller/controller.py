@@ -33,8 +33,10 @@ from hydra.utils import instantiate
 from numba import njit
 from omegaconf import DictConfig, OmegaConf
 
+from bench.controller import task_kernels
 from bench.controller.cascade import Cascade, Rows
 from bench.controller.stack import parse_stack
+from bench.controller.task_kernels import TaskTable, gather_rows
 from bench.controller.tasks import RowTask
 from bench.errors import BenchError
 
@@ -89,6 +91,7 @@ class StackController:
             self.levels.append(parts)
         self.tasks = [t for level in self.levels for t in level]
         self.configuration = mink.Configuration(self.model)
+        self._qpos = self.configuration.data.qpos  # a live view (Configuration.q copies)
         self.limits = [
             mink.ConfigurationLimit(self.model, gain=self.limit_gain, min_distance_from_limits=self.position_margin),
             mink.VelocityLimit(self.model, {j: self.velocity_limit for j in joints}),
@@ -111,7 +114,7 @@ class StackController:
         self.configuration.update(qpos)
         for task in self.tasks:
             task.reset(self.configuration)
-        return self.configuration.q[self.joint_qpos].copy()
+        return self._qpos[self.joint_qpos]
 
     def step(self, references: Mapping[str, np.ndarray], k: int) -> np.ndarray:
         """One control period: track the references at instant k (the end of this period),
@@ -123,7 +126,7 @@ class StackController:
         self.configuration.integrate_inplace(dq / self.dt, self.dt)
         if self.timings is not None:
             self.timings["kinematics"] = self.timings.get("kinematics", 0.0) + time.perf_counter() - t0
-        return self.configuration.q[self.joint_qpos].copy()
+        return self._qpos[self.joint_qpos]  # a copy (fancy indexing)
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Box bounds on dq (rad per control period): joint ranges less the margin, approached
@@ -136,7 +139,7 @@ class StackController:
 
     def _refill_joint_bounds(self) -> None:
         """The joints' lb and ub of `bounds` into ``self._dq_lo`` and ``self._dq_hi``, in place."""
-        joint_bounds(self.configuration.q, self.joint_qpos, self._q_low, self._q_high, self.limit_gain,
+        joint_bounds(self._qpos, self.joint_qpos, self._q_low, self._q_high, self.limit_gain,
                      self._dq_max, self._dq_lo, self._dq_hi)
 
     def inequalities(self) -> tuple[np.ndarray, np.ndarray]:
@@ -188,11 +191,12 @@ class HQPController(StackController):
         n_src = sum(t.n_source for t in self.tasks)
         self._A, self._b = np.zeros((n_rows, nv)), np.zeros(n_rows)
         self._src_jac, self._src_err = np.zeros((n_src, nv)), np.zeros(n_src)
-        self._fills, rows = [], []
+        self._fills, rows, starts = [], [], []
         src = 0
         for task in self.tasks:
             self._fills.append((task.fill, self._src_jac[src:src + task.n_source], self._src_err[src:src + task.n_source]))
             rows.append(src + task.row_map)
+            starts.append(src)
             src += task.n_source
         self._rows = np.concatenate(rows)
         self._scale = np.concatenate([t.cost for t in self.tasks])
@@ -200,6 +204,13 @@ class HQPController(StackController):
         edges = np.cumsum([0] + [sum(len(t.cost) for t in level) for level in self.levels])
         self._edges = edges.astype(np.int64)
         self._level_views = [(self._A[i:j], self._b[i:j]) for i, j in zip(edges[:-1], edges[1:])]
+        # The built-in tasks' rows in one compiled call (bench.controller.task_kernels), the
+        # same numbers as their fill methods; a stack with any other task keeps those.
+        self._task_rows = None
+        if task_kernels.supported(self.tasks):
+            table = TaskTable(self.tasks, starts, self.model, self.configuration.data, self._src_jac)
+            self._task_rows = table.arguments() + (self._src_jac, self._src_err, self._rows, self._scale, self._rhs,
+                                                   self._A, self._b)
 
     @property
     def qp_fallbacks(self) -> int:
@@ -208,9 +219,12 @@ class HQPController(StackController):
     def level_rows(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Every level's (A, b) at the current configuration and targets (the arrays are
         reused from step to step: copy them to keep them)."""
-        for fill, jac, err in self._fills:
-            fill(self.configuration, jac, err)
-        gather_rows(self._src_jac, self._src_err, self._rows, self._scale, self._rhs, self._A, self._b)
+        if self._task_rows is not None:
+            task_kernels.task_rows(*self._task_rows)
+        else:
+            for fill, jac, err in self._fills:
+                fill(self.configuration, jac, err)
+            gather_rows(self._src_jac, self._src_err, self._rows, self._scale, self._rhs, self._A, self._b)
         return self._level_views
 
     def solve(self) -> np.ndarray:
@@ -272,18 +286,6 @@ def joint_bounds(q, joint_qpos, q_low, q_high, gain, dq_max, lo_out, hi_out):
         hi = min(gain * (q_high[i] - qi), dq_max)
         hi_out[i] = hi
         lo_out[i] = min(max(gain * (q_low[i] - qi), -dq_max), hi)
-
-
-@njit(cache=True)
-def gather_rows(src_jac, src_err, rows, scale, rhs, A, b):
-    """A[i] = scale[i] · src_jac[rows[i]] and b[i] = rhs[i] · src_err[rows[i]] for every row i.
-    Compiled: in NumPy, selecting and weighting each task's rows cost ~4 µs per task and
-    control step, in small calls."""
-    for i in range(rows.size):
-        r = rows[i]
-        for j in range(A.shape[1]):
-            A[i, j] = src_jac[r, j] * scale[i]
-        b[i] = src_err[r] * rhs[i]
 
 
 def _kinematic_copy(model: mujoco.MjModel) -> mujoco.MjModel:

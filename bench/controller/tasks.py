@@ -14,7 +14,9 @@ and the strict cascade evaluates every task at every 10 ms step of ~10^5 roll-ou
 mink's general SE(3) machinery costs 25-40 us per task against a few here. So each task fills
 its Jacobian and error rows straight into a preallocated buffer (`fill`), from MuJoCo's own
 world-frame Jacobians (`mj_jacSite`, `mj_jacSubtreeCom`); the strict-priority controller then
-selects and weights the rows of the whole stack in one compiled call.
+selects and weights the rows of the whole stack in one compiled call. The built-in tasks go
+further: one compiled call fills and weights them all (`bench.controller.task_kernels`, MuJoCo's
+C functions from numba), with the same numbers as their `fill`.
 
 Orientation errors are the rotation vector of R R*^T in the world frame, with the world angular
 Jacobian: exact to first order in the error, which for the held frames here (feet, root) stays
@@ -31,6 +33,7 @@ import mink
 import mujoco
 import numpy as np
 
+from bench.controller.task_kernels import COM, FRAME, POSITION, POSTURE
 from bench.errors import BenchError
 
 _AXES = {"x": 0, "y": 1, "z": 2}
@@ -56,7 +59,15 @@ class RowTask(mink.Task):
     ``-gain * cost[r] * err[row_map[r]]`` (mink's residual convention): `HQPController` forms
     them for the whole stack in one compiled call (`gather_rows`), mink's `build_ik` through
     `compute_jacobian` and `compute_error`.
+
+    A task with a `kind` (the built-in ones) can also be filled by the compiled
+    `bench.controller.task_kernels.task_rows`, with the same numbers: it says where its rows
+    come from (`compiled_spec`) and keeps its targets where the kernel reads them
+    (`share_targets`), writing them in place from then on. A task without one (``kind`` None,
+    e.g. a user's) keeps the whole stack on the Python path.
     """
+
+    kind: int | None = None
 
     def __init__(self, name: str, cost: np.ndarray, gain: float):
         self.name = name
@@ -80,6 +91,15 @@ class RowTask(mink.Task):
 
     def fill(self, configuration: mink.Configuration, jac: np.ndarray, err: np.ndarray) -> None:
         raise NotImplementedError  # pragma: no cover - every task implements it
+
+    def compiled_spec(self) -> tuple[int, int, int]:
+        """(site id, holds a position, holds an orientation) for `task_rows` (kinds only)."""
+        return 0, 0, 0
+
+    def share_targets(self, position: np.ndarray, orientation: np.ndarray, joints: np.ndarray) -> None:
+        """Keep the targets in these arrays from now on (views into a `TaskTable`): a
+        position (3,) in metres, the target orientation's conjugate quaternion (4,), joint
+        angles (rad). Each task uses what it has; the current values move over."""
 
     # mink's interface (used by the weighted backend and by user code)
     def compute_error(self, configuration: mink.Configuration) -> np.ndarray:
@@ -119,6 +139,8 @@ class _Tracking:
 class PositionTask(_Tracking, RowTask):
     """World-frame position of a frame (a robot site role such as ``r_hand``) along some axes."""
 
+    kind = POSITION
+
     def __init__(self, name: str, frame: str, cost: float = 1.0, axes: Sequence[str] = ("x", "y", "z"),
                  follow: Mapping[str, str] | None = None, gain: float = 1.0):
         self.name = name
@@ -131,15 +153,24 @@ class PositionTask(_Tracking, RowTask):
         self._allocate(model, 3, self.axes)  # x, y, z filled; the axes are the task's rows
 
     def reset(self, configuration: mink.Configuration) -> None:
-        self.target = configuration.data.site_xpos[self.site_id].copy()
+        self.target[:] = configuration.data.site_xpos[self.site_id]
 
     def fill(self, configuration: mink.Configuration, jac: np.ndarray, err: np.ndarray) -> None:
         mujoco.mj_jacSite(configuration.model, configuration.data, jac, None, self.site_id)
         np.subtract(configuration.data.site_xpos[self.site_id], self.target, out=err)
 
+    def compiled_spec(self) -> tuple[int, int, int]:
+        return self.site_id, 1, 0
+
+    def share_targets(self, position: np.ndarray, orientation: np.ndarray, joints: np.ndarray) -> None:
+        position[:] = self.target
+        self.target = position
+
 
 class ComTask(_Tracking, RowTask):
     """World-frame centre of mass of the whole robot along some axes."""
+
+    kind = COM
 
     def __init__(self, name: str, cost: float = 1.0, axes: Sequence[str] = ("x", "y"),
                  follow: Mapping[str, str] | None = None, gain: float = 1.0):
@@ -151,11 +182,15 @@ class ComTask(_Tracking, RowTask):
         self._allocate(model, 3, self.axes)
 
     def reset(self, configuration: mink.Configuration) -> None:
-        self.target = configuration.data.subtree_com[1].copy()
+        self.target[:] = configuration.data.subtree_com[1]
 
     def fill(self, configuration: mink.Configuration, jac: np.ndarray, err: np.ndarray) -> None:
         mujoco.mj_jacSubtreeCom(configuration.model, configuration.data, jac, 1)
         np.subtract(configuration.data.subtree_com[1], self.target, out=err)
+
+    def share_targets(self, position: np.ndarray, orientation: np.ndarray, joints: np.ndarray) -> None:
+        position[:] = self.target
+        self.target = position
 
 
 class FrameTask(RowTask):
@@ -163,6 +198,8 @@ class FrameTask(RowTask):
     (3 rows, the world rotation vector of R R*^T). ``cost`` sets both; ``position_cost`` or
     ``orientation_cost`` override one (0 drops those rows: the waist holds only its
     orientation)."""
+
+    kind = FRAME
 
     def __init__(self, name: str, frame: str, cost: float = 1.0, position_cost: float | None = None,
                  orientation_cost: float | None = None, gain: float = 1.0):
@@ -183,10 +220,11 @@ class FrameTask(RowTask):
         self._pos_rows, self._ori_rows = rows.get("position"), rows.get("orientation")  # None: not held
         self._quat = np.zeros(4)
         self._quat_err = np.zeros(4)
+        self.target_pos = np.zeros(3)
         self._target_inv = np.zeros(4)
 
     def reset(self, configuration: mink.Configuration) -> None:
-        self.target_pos = configuration.data.site_xpos[self.site_id].copy()
+        self.target_pos[:] = configuration.data.site_xpos[self.site_id]
         quat = np.zeros(4)
         mujoco.mju_mat2Quat(quat, configuration.data.site_xmat[self.site_id])
         mujoco.mju_negQuat(self._target_inv, quat)
@@ -203,10 +241,20 @@ class FrameTask(RowTask):
             mujoco.mju_mulQuat(self._quat_err, self._quat, self._target_inv)  # R R*^T
             mujoco.mju_quat2Vel(err[ori], self._quat_err, 1.0)
 
+    def compiled_spec(self) -> tuple[int, int, int]:
+        return self.site_id, int(self._pos_rows is not None), int(self._ori_rows is not None)
+
+    def share_targets(self, position: np.ndarray, orientation: np.ndarray, joints: np.ndarray) -> None:
+        position[:] = self.target_pos
+        orientation[:] = self._target_inv
+        self.target_pos, self._target_inv = position, orientation
+
 
 class PostureTask(RowTask):
     """Joint angles held at their initial values: all hinge joints, or only those named (the
     head task of S1 holds the neck; the postural level holds everything)."""
+
+    kind = POSTURE
 
     def __init__(self, name: str, cost: float = 1.0, joints: Sequence[str] | None = None, gain: float = 1.0):
         self.name = name
@@ -225,12 +273,22 @@ class PostureTask(RowTask):
         self._qadr = model.jnt_qposadr[ids]
         RowTask.__init__(self, self.name, np.full(len(ids), self._cost_value), self._gain)
         self._allocate(model, len(ids), np.arange(len(ids)))
-        self._selection = np.zeros((len(ids), model.nv))
-        self._selection[np.arange(len(ids)), model.jnt_dofadr[ids]] = 1.0
+        self.selection = np.zeros((len(ids), model.nv))  # the constant Jacobian rows
+        self.selection[np.arange(len(ids)), model.jnt_dofadr[ids]] = 1.0
+        self.target_q = np.zeros(len(ids))
+
+    @property
+    def joint_qpos(self) -> np.ndarray:
+        """qpos addresses of the held joints."""
+        return self._qadr
 
     def reset(self, configuration: mink.Configuration) -> None:
-        self.target_q = configuration.q[self._qadr].copy()
+        self.target_q[:] = configuration.data.qpos[self._qadr]
 
     def fill(self, configuration: mink.Configuration, jac: np.ndarray, err: np.ndarray) -> None:
-        jac[:] = self._selection
-        np.subtract(configuration.q[self._qadr], self.target_q, out=err)
+        jac[:] = self.selection
+        np.subtract(configuration.data.qpos[self._qadr], self.target_q, out=err)
+
+    def share_targets(self, position: np.ndarray, orientation: np.ndarray, joints: np.ndarray) -> None:
+        joints[:] = self.target_q
+        self.target_q = joints

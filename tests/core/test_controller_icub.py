@@ -85,6 +85,39 @@ def test_level_rows_are_each_tasks_mink_residual(problem_r1):
 
 
 
+def test_compiled_task_rows_are_the_tasks_own_fills():
+    """The built-in tasks' rows from the compiled kernel (MuJoCo's C functions called from
+    numba) are the Python fills' bit for bit, at every 25th control step of a roll-out whose
+    targets move (hands, CoM, waist) and whose limits bind; a stack with a task the kernel does
+    not know keeps the Python path."""
+    from bench.controller import task_kernels
+
+    problem = build(load_config(["init=r1"]))[0]
+    ctl = problem.rollout.controller
+    compiled = ctl._task_rows
+    assert compiled is not None and task_kernels.supported(ctl.tasks)
+    refs = problem.references(problem.x0)
+    ctl.reset(problem.robot.qpos0)
+    n = len(next(iter(refs.values()))) - 1
+    for k in range(1, n + 1):
+        if k % 25 == 0:
+            for task in ctl.tasks:
+                task.track(refs, k)
+            rows = {}
+            for name, table in (("compiled", compiled), ("python", None)):
+                ctl._task_rows = table
+                rows[name] = [(A.copy(), b.copy()) for A, b in ctl.level_rows()]
+            ctl._task_rows = compiled
+            for (A, b), (A_py, b_py) in zip(rows["compiled"], rows["python"]):
+                assert np.array_equal(A, A_py) and np.array_equal(b, b_py), k
+        ctl.step(refs, k)
+
+    class Foreign:  # a user's task, without a compiled kind
+        kind = None
+
+    assert not task_kernels.supported([*ctl.tasks, Foreign()])
+
+
 def test_a_fragile_backend_finishes_the_roll_out_through_the_fallback():
     """quadprog fails on degenerate lower levels of r1 (from its second control step on):
     with the controller's default fallback (DAQP) the roll-out finishes, says how many levels
