@@ -110,6 +110,12 @@ class Rollout:
         self.palm_ids = np.array([self.model.site(robot.sites[r]).id for r in ("l_hand", "r_hand")])
         self.root_id = self.model.body(robot.root).id
         self.joint_qpos = robot.qpos_adr
+        # MuJoCo's own divergence checks (NaN, inf or |x| > 1e10 in qpos, qvel, qacc) count a
+        # warning and reset the data, so after mj_step only the counters tell; the wrappers
+        # are live views of MjData's (mj_resetData zeroes them).
+        self._divergence = [self.data.warning[w] for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
+                                                            mujoco.mjtWarning.mjWARN_BADQVEL,
+                                                            mujoco.mjtWarning.mjWARN_BADQACC)]
         self.limit_sensor_adr, self.motor_sensor_adr = (
             np.array([self.model.sensor_adr[self.model.sensor(f"{j}_{kind}").id] for j in robot.joints])
             for kind in ("limitfrc", "motorfrc"))
@@ -140,11 +146,12 @@ class Rollout:
         torque = np.zeros((n_steps, nj))
         limit_torque = np.zeros((n_steps, nj))
         ctrl = np.zeros((n_steps, m.nu))
-        sensor_sum = np.zeros(m.nsensordata)
+        sensor_sums = np.zeros((n_steps, m.nsensordata))  # per control period, over its substeps
         sensors = d.sensordata  # a view of MjData's array, live across mj_step
         grasp_step = None
         failure = stopped = None
         stop = self.early_stop
+        bad_qpos, bad_qvel, bad_qacc = self._divergence
 
         carried = float(m.body_mass[self.payload_ids].sum())  # kg; changes only at the grasp
 
@@ -173,17 +180,15 @@ class Rollout:
             ctrl[k] = q_ref
             t0 = time.perf_counter() if timings is not None else 0.0
             # Period means over the physics substeps. The whole sensor vector (motor and limit
-            # torques among it) is summed and the torques picked once per period: the same
-            # sums, one vector operation per substep.
-            sensor_sum[:] = 0.0
+            # torques among it) is summed, one vector operation per substep, and the torques
+            # are picked from the sums once, after the episode: the same numbers.
+            period_sum = sensor_sums[k]
             for _ in range(self.substeps):
                 mujoco.mj_step(m, d)
-                sensor_sum += sensors
-            torque[k] = sensor_sum[self.motor_sensor_adr] / self.substeps
-            limit_torque[k] = sensor_sum[self.limit_sensor_adr] / self.substeps
+                period_sum += sensors
             if timings is not None:
                 timings["physics"] = timings.get("physics", 0.0) + time.perf_counter() - t0
-            if not np.isfinite(d.qacc).all() or d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+            if bad_qpos.number or bad_qvel.number or bad_qacc.number:
                 failure = f"physics diverged at t = {(k + 1) * self.controller.dt:.2f} s"
                 break
             measure(k + 1)
@@ -197,6 +202,8 @@ class Rollout:
                            f"height {root_pos[k_done, 2]:.2f} m)")
                 break
 
+        torque[:k_done] = sensor_sums[:k_done, self.motor_sensor_adr] / self.substeps
+        limit_torque[:k_done] = sensor_sums[:k_done, self.limit_sensor_adr] / self.substeps
         if failure is not None or stopped is not None:  # hold the last measurement
             for arr in (root_pos, tilt, com, palms, joint_pos, payload):
                 arr[k_done + 1:] = arr[k_done]

@@ -230,9 +230,16 @@ class Cascade:
         self._no_basis = np.zeros((n, 0))  # N's placeholder at the first level (unused there)
         self._no_pending = (np.zeros((n, 0)), np.zeros(0), np.zeros(0), 0)  # see `run_levels`
         self._eyes: dict[int, np.ndarray] = {}
-        self.last_paths: tuple[str, ...] = ()
+        self._paths: list = []  # the last solve's: run_levels' code arrays and QP paths, in order
+
+    @property
+    def last_paths(self) -> tuple[str, ...]:
         """How each level of the last `solve` went: "closed-form", "qp", "fallback", "active-set",
-        "skipped"."""
+        "skipped" (built on demand: a control step need not pay for it)."""
+        out: list[str] = []
+        for part in self._paths:
+            out.extend([part] if isinstance(part, str) else [_PATHS[c] for c in part.tolist() if c >= 0])
+        return tuple(out)
 
     @property
     def solver_name(self) -> str:
@@ -274,13 +281,13 @@ class Cascade:
         only for a level's QP backend (and its active-set re-solve)."""
         x, N, first = np.zeros(self.n), self._no_basis, True
         pending = self._no_pending
-        paths: list[str] = []
+        paths: list = []
         k, n_levels = 0, edges.size - 1
         while True:
             k, x, N, first, B, d, q, Cu, lo, hi, rank, status, codes = run_levels(
                 A, b, edges, k, x, N, first, *pending, *rows,
                 self.regularization, self.rank_tol, self.feasibility_tol, self.closed_form)
-            paths.extend(_PATHS[c] for c in codes if c >= 0)
+            paths.append(codes)
             if status == DONE:
                 break
             if status == NOT_FINITE:
@@ -291,7 +298,7 @@ class Cascade:
                 x = advance(x, B, d, u, B.shape[1])[0]
                 break
             pending, k = (B, d, u, rank), k + 1
-        self.last_paths = tuple(paths)
+        self._paths = paths
         return x
 
     # -- one level ------------------------------------------------------------------------

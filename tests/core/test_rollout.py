@@ -121,3 +121,18 @@ def test_early_stop_only_where_the_start_is_already_infeasible(override, key):
     with pytest.raises(BenchError, match=key) as err:
         build(load_config(["init=r1", override]))
     assert "\n" not in str(err.value)
+
+
+def test_diverging_physics_is_a_failure_not_a_restart():
+    """A gravity of 1e12 m/s² makes the accelerations blow up: MuJoCo resets its data and
+    counts a warning, and the roll-out ends there as a failure (infeasible, with a reason)
+    instead of carrying on from the reset state."""
+    from bench.config import load_config
+    from bench.pipeline import build
+
+    problem = build(load_config(["init=r1"]))[0]
+    m = problem.rollout.model
+    m.opt.gravity[2] = -1e12
+    outcome = problem.simulate(problem.x0)
+    assert outcome.record.failure is not None and "physics diverged" in outcome.record.failure
+    assert outcome.margins["standing_height"] > 0
