@@ -123,13 +123,14 @@ def test_early_stop_only_where_the_start_is_already_infeasible(override, key):
     assert "\n" not in str(err.value)
 
 
-def test_diverging_physics_is_a_failure_not_a_restart():
+def test_diverging_physics_is_a_failure_not_a_restart(tmp_path, monkeypatch):
     """A gravity of 1e12 m/s² makes the accelerations blow up: MuJoCo resets its data and
     counts a warning, and the roll-out ends there as a failure (infeasible, with a reason)
     instead of carrying on from the reset state."""
     from bench.config import load_config
     from bench.pipeline import build
 
+    monkeypatch.chdir(tmp_path)  # MuJoCo logs its warning to ./MUJOCO_LOG.TXT
     problem = build(load_config(["init=r1"]))[0]
     m = problem.rollout.model
     m.opt.gravity[2] = -1e12
