@@ -247,7 +247,6 @@ def run_levels(A, b, edges, k, x, N, first, pending_B, pending_d, pending_u, pen
     if pending_u.size > 0:
         x, N = advance(x, pending_B, pending_d, pending_u, pending_rank)
         first = False
-    empty = np.zeros(0)
     while k < n_levels:
         Ak, bk = A[edges[k]:edges[k + 1]], b[edges[k]:edges[k + 1]]
         if Ak.shape[0] == 0 or (not first and N.shape[1] == 0):
@@ -265,4 +264,6 @@ def run_levels(A, b, edges, k, x, N, first, pending_B, pending_d, pending_u, pen
         first = False
         codes[k] = CLOSED_FORM_LEVEL
         k += 1
-    return k, x, N, first, N, empty, empty, np.zeros((0, 0)), empty, empty, 0, DONE, codes
+    # Done: only x (and codes) are read; the other slots return arrays the caller passed in,
+    # which cost nothing to hand back (a new array costs ~0.3 µs to box).
+    return k, x, pending_B, first, pending_B, pending_d, pending_u, pending_B, pending_d, pending_d, 0, DONE, codes

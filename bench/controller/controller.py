@@ -33,7 +33,7 @@ from hydra.utils import instantiate
 from numba import njit
 from omegaconf import DictConfig, OmegaConf
 
-from bench.controller import task_kernels
+from bench.controller import mujoco_c, task_kernels
 from bench.controller.cascade import Cascade, Rows
 from bench.controller.stack import parse_stack
 from bench.controller.task_kernels import TaskTable, gather_rows
@@ -92,6 +92,9 @@ class StackController:
         self.tasks = [t for level in self.levels for t in level]
         self.configuration = mink.Configuration(self.model)
         self._qpos = self.configuration.data.qpos  # a live view (Configuration.q copies)
+        # integrate_inplace compiled (same C calls) where mink would add nothing else to it
+        self._compiled_integrate = mujoco_c.available and self.model.neq == 0
+        self._addresses = (self.model._address, self.configuration.data._address)
         self.limits = [
             mink.ConfigurationLimit(self.model, gain=self.limit_gain, min_distance_from_limits=self.position_margin),
             mink.VelocityLimit(self.model, {j: self.velocity_limit for j in joints}),
@@ -123,7 +126,10 @@ class StackController:
             task.track(references, k)
         dq = self.solve()
         t0 = time.perf_counter() if self.timings is not None else 0.0
-        self.configuration.integrate_inplace(dq / self.dt, self.dt)
+        if self._compiled_integrate:
+            mujoco_c.integrate_and_update(*self._addresses, self._qpos, dq / self.dt, self.dt)
+        else:
+            self.configuration.integrate_inplace(dq / self.dt, self.dt)
         if self.timings is not None:
             self.timings["kinematics"] = self.timings.get("kinematics", 0.0) + time.perf_counter() - t0
         return self._qpos[self.joint_qpos]  # a copy (fancy indexing)

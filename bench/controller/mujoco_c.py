@@ -19,7 +19,8 @@ from pathlib import Path
 
 import llvmlite.binding as llvm
 import mujoco
-from numba import types
+import numba
+from numba import njit, types
 
 
 def _load() -> bool:
@@ -35,6 +36,8 @@ def _load() -> bool:
 
 
 available = _load()
+"""MuJoCo's C library is linked (and numba's JIT is on, without which nothing here runs)."""
+available = available and not numba.config.DISABLE_JIT
 
 _addr, _int, _void = types.int64, types.intc, types.void
 # mj_jacSite(m, d, jacp (3, nv) or NULL, jacr (3, nv) or NULL, site id)
@@ -45,3 +48,17 @@ mj_jacSubtreeCom = types.ExternalFunction("mj_jacSubtreeCom", _void(_addr, _addr
 mju_mat2Quat = types.ExternalFunction("mju_mat2Quat", _void(_addr, _addr))
 mju_mulQuat = types.ExternalFunction("mju_mulQuat", _void(_addr, _addr, _addr))
 mju_quat2Vel = types.ExternalFunction("mju_quat2Vel", _void(_addr, _addr, types.float64))
+# mj_integratePos(m, qpos, qvel, dt); mj_kinematics(m, d); mj_comPos(m, d)
+mj_integratePos = types.ExternalFunction("mj_integratePos", _void(_addr, _addr, _addr, types.float64))
+mj_kinematics = types.ExternalFunction("mj_kinematics", _void(_addr, _addr))
+mj_comPos = types.ExternalFunction("mj_comPos", _void(_addr, _addr))
+
+
+@njit(cache=True)
+def integrate_and_update(m, d, qpos, velocity, dt):
+    """`mink.Configuration.integrate_inplace` in one compiled call, for a model without
+    equality constraints: qpos ← qpos ⊕ velocity · dt (velocity in the tangent space, dt in
+    s), then the kinematics and the subtree centres of mass (all the Jacobians need)."""
+    mj_integratePos(m, qpos.ctypes.data, velocity.ctypes.data, dt)
+    mj_kinematics(m, d)
+    mj_comPos(m, d)

@@ -16,7 +16,6 @@ from __future__ import annotations
 from typing import Sequence
 
 import mujoco
-import numba
 import numpy as np
 from numba import njit
 
@@ -76,10 +75,9 @@ class TaskTable:
 
 
 def supported(tasks: Sequence) -> bool:
-    """Whether `task_rows` can fill this stack: every task built in, MuJoCo's C library found,
-    and numba's JIT on (``NUMBA_DISABLE_JIT=1`` cannot call C functions: the Python path)."""
-    return (mujoco_c.available and not numba.config.DISABLE_JIT
-            and all(getattr(t, "kind", None) is not None for t in tasks))
+    """Whether `task_rows` can fill this stack: every task built in, and MuJoCo's C library
+    usable (found, and numba's JIT on: ``NUMBA_DISABLE_JIT=1`` means the Python path)."""
+    return mujoco_c.available and all(getattr(t, "kind", None) is not None for t in tasks)
 
 
 _jac_site, _jac_com = mujoco_c.mj_jacSite, mujoco_c.mj_jacSubtreeCom

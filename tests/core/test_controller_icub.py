@@ -118,6 +118,30 @@ def test_compiled_task_rows_are_the_tasks_own_fills():
     assert not task_kernels.supported([*ctl.tasks, Foreign()])
 
 
+def test_compiled_integration_is_minks(problem_r1):
+    """The compiled integrate-and-update (mj_integratePos, mj_kinematics, mj_comPos from numba)
+    gives mink's integrate_inplace bit for bit: configuration, frames and centres of mass."""
+    from bench.controller import mujoco_c
+
+    ctl = controller_at(problem_r1, 80)
+    assert ctl._compiled_integrate
+    dq = ctl.solve()
+    data = ctl.configuration.data
+    start = data.qpos.copy()
+    results = []
+    for compiled in (True, False):
+        data.qpos[:] = start
+        ctl.configuration.update()
+        if compiled:
+            mujoco_c.integrate_and_update(*ctl._addresses, ctl._qpos, dq / ctl.dt, ctl.dt)
+        else:
+            ctl.configuration.integrate_inplace(dq / ctl.dt, ctl.dt)
+        results.append((data.qpos.copy(), data.site_xpos.copy(), data.subtree_com.copy()))
+    for a, b in zip(*results):
+        assert np.array_equal(a, b)
+    assert not np.array_equal(results[0][0], start)  # it moved
+
+
 def test_a_fragile_backend_finishes_the_roll_out_through_the_fallback():
     """quadprog fails on degenerate lower levels of r1 (from its second control step on):
     with the controller's default fallback (DAQP) the roll-out finishes, says how many levels
