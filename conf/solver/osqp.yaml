@@ -4,7 +4,7 @@
 # more iterations than the default 4000 to reach 1e-8. A first step size rho = 0.01 (default
 # 0.1) converges 2-5x faster on the cascade's levels (2-level iCub cascade, measured: 1.6 ms
 # instead of 8.5 ms with bounds binding at level 2, 9 ms instead of 21 ms from level 1); where
-# ADMM still stalls, the cascade's active-set re-solve takes over. Still the slowest backend.
+# ADMM still stalls, the controller's fallback solver takes over. Still the slowest backend.
 # raise_error: false reports a failure as "no solution" and silences osqp's warning that this
 # default will change. OSQP prints "Polishing not needed" when no constraint is active.
 _target_: bench.controller.qp.QpsolversSolver

@@ -1,5 +1,5 @@
 # quadprog: Goldfarb–Idnani dual active-set, dense. Exact when it succeeds; it may reject a
-# lower level pinned by bounds active at a higher level (degenerate), where the cascade's
-# active-set re-solve takes over (bench.controller.cascade).
+# lower level pinned by bounds active at a higher level (degenerate), where the controller's
+# fallback solver takes over (controller.fallback; bench.controller.cascade).
 _target_: bench.controller.qp.QpsolversSolver
 name: quadprog
