@@ -35,9 +35,8 @@ def _load() -> bool:
     return False
 
 
-available = _load()
-"""MuJoCo's C library is linked (and numba's JIT is on, without which nothing here runs)."""
-available = available and not numba.config.DISABLE_JIT
+# MuJoCo's C library is linked, and numba's JIT is on (without it nothing here runs).
+available = not numba.config.DISABLE_JIT and _load()
 
 _addr, _int, _void = types.int64, types.intc, types.void
 # mj_jacSite(m, d, jacp (3, nv) or NULL, jacr (3, nv) or NULL, site id)

@@ -102,7 +102,6 @@ class DaqpSolver:
     def __init__(self, **options: Any) -> None:
         self.options = dict(options)
         self._senses: dict[tuple[int, int, int], tuple[np.ndarray, np.ndarray]] = {}
-        self._ranged_senses: dict[int, np.ndarray] = {}  # rows -> zeros: plain inequality rows
 
     def __repr__(self) -> str:
         return f"DaqpSolver(**{self.options!r})"
@@ -126,12 +125,7 @@ class DaqpSolver:
         ms = n if lb is not None or ub is not None else 0
         mi = 0 if G is None else G.shape[0]
         me = 0 if A is None else A.shape[0]
-        key = (ms, mi, me)
-        if key not in self._senses:
-            sense = np.zeros(ms + mi + me, dtype=c_int)
-            sense[ms + mi:] = 5  # equality rows
-            self._senses[key] = (sense, np.full(ms + mi + me, -self._NO_BOUND))
-        sense, lower = self._senses[key]
+        sense, lower = self._constants(ms, mi, me)
         if ms or (mi and me):
             upper = np.empty(ms + mi + me)
             blower = lower.copy()
@@ -149,22 +143,28 @@ class DaqpSolver:
             upper = h if mi else (b if me else np.zeros(0))
             blower = lower
             M = G if mi else (A if me else np.zeros((0, n)))
-        x, _, exitflag, _ = daqp.solve(P, q, M, upper, blower, sense, **self.options)
-        if exitflag <= 0 or x is None or not np.isfinite(x).all():
-            return None
-        return x
-
+        return self._call(P, q, M, upper, blower, sense)
 
     def solve_ranged(self, P: np.ndarray, q: np.ndarray, C: np.ndarray, lo: np.ndarray,
                      hi: np.ndarray) -> np.ndarray | None:
         """min ½xᵀPx + qᵀx s.t. lo ≤ Cx ≤ hi (±inf: an open side), or None: DAQP's own form
         of a row (upper and lower bound), so a variable bounded on both sides is one row, not
         two. A cascade level's rows are C-contiguous floats, as DAQP reads them."""
-        m = C.shape[0]
-        sense = self._ranged_senses.get(m)
-        if sense is None:
-            sense = self._ranged_senses[m] = np.zeros(m, dtype=c_int)
-        x, _, exitflag, _ = daqp.solve(P, q, C, hi, lo, sense, **self.options)
+        return self._call(P, q, C, hi, lo, self._constants(0, C.shape[0], 0)[0])
+
+    def _constants(self, ms: int, mi: int, me: int) -> tuple[np.ndarray, np.ndarray]:
+        """(senses, default lower bounds) of ms bounds, mi inequality rows and me equality
+        rows, kept per size rather than rebuilt every 10 ms."""
+        key = (ms, mi, me)
+        if key not in self._senses:
+            sense = np.zeros(ms + mi + me, dtype=c_int)
+            sense[ms + mi:] = 5  # equality rows
+            self._senses[key] = (sense, np.full(ms + mi + me, -self._NO_BOUND))
+        return self._senses[key]
+
+    def _call(self, P: np.ndarray, q: np.ndarray, M: np.ndarray, upper: np.ndarray, lower: np.ndarray,
+              sense: np.ndarray) -> np.ndarray | None:
+        x, _, exitflag, _ = daqp.solve(P, q, M, upper, lower, sense, **self.options)
         if exitflag <= 0 or x is None or not np.isfinite(x).all():
             return None
         return x

@@ -47,18 +47,14 @@ class TaskTable:
         self.joint_count = np.zeros(n, dtype=np.int64)
         start = 0
         for i, task in enumerate(tasks):
-            spec = task.compiled_spec()
-            self.sites[i], self.has_position[i], self.has_orientation[i] = spec
-            if task.kind == POSTURE:
-                k = task.joint_qpos.size
-                self.joint_start[i], self.joint_count[i] = start, k
-                # The posture's Jacobian rows are constant: written once here.
+            self.sites[i], self.has_position[i], self.has_orientation[i] = task.compiled_spec()
+            k = task.joint_qpos.size if task.kind == POSTURE else 0
+            if k:  # the posture's Jacobian rows are constant: written once here
                 src_jac[source_rows[i]:source_rows[i] + k] = task.selection
-                task.share_targets(self.position_targets[i], self.inverse_orientations[i],
-                                   self.joint_targets[start:start + k])
-                start += k
-            else:
-                task.share_targets(self.position_targets[i], self.inverse_orientations[i], self.joint_targets[:0])
+            self.joint_start[i], self.joint_count[i] = start, k
+            task.share_targets(self.position_targets[i], self.inverse_orientations[i],
+                               self.joint_targets[start:start + k])
+            start += k
         self.addresses = (model._address, data._address)
         # Views of the kinematic data (live: MjData's buffers never move).
         self.site_xpos, self.site_xmat, self.subtree_com, self.qpos = (

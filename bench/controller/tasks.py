@@ -126,6 +126,10 @@ class _Tracking:
         self._follow_idx = [(_AXES[a], r) for a, r in self.follow.items()]
         self.target = np.zeros(3)
 
+    def share_targets(self, position: np.ndarray, orientation: np.ndarray, joints: np.ndarray) -> None:
+        position[:] = self.target
+        self.target = position
+
     def track(self, references: References, k: int) -> None:
         for axis, ref in self._follow_idx:
             try:
@@ -162,10 +166,6 @@ class PositionTask(_Tracking, RowTask):
     def compiled_spec(self) -> tuple[int, int, int]:
         return self.site_id, 1, 0
 
-    def share_targets(self, position: np.ndarray, orientation: np.ndarray, joints: np.ndarray) -> None:
-        position[:] = self.target
-        self.target = position
-
 
 class ComTask(_Tracking, RowTask):
     """World-frame centre of mass of the whole robot along some axes."""
@@ -187,10 +187,6 @@ class ComTask(_Tracking, RowTask):
     def fill(self, configuration: mink.Configuration, jac: np.ndarray, err: np.ndarray) -> None:
         mujoco.mj_jacSubtreeCom(configuration.model, configuration.data, jac, 1)
         np.subtract(configuration.data.subtree_com[1], self.target, out=err)
-
-    def share_targets(self, position: np.ndarray, orientation: np.ndarray, joints: np.ndarray) -> None:
-        position[:] = self.target
-        self.target = position
 
 
 class FrameTask(RowTask):
