@@ -23,6 +23,7 @@ from bench.table2.figures import _best_so_far
 from bench.table2.store import RunStore, atomic_write_text
 
 CONVERGED = 0.95  # a run has converged once it holds this fraction of its final improvement
+LATE = 0.9  # a run whose best still drops after this fraction of its roll-outs was cut by its budget
 CLOSE_FRACTION = 0.25  # a mean I within this fraction of the paper's is reported as "close to" it
 LOW_FEASIBLE_PCT = 50.0  # below this share of feasible samples, the report explains CCMA-ES's small gains
 
@@ -132,7 +133,9 @@ def _start_margins(df: pd.DataFrame, store: RunStore) -> pd.DataFrame:
 
 def _range(values: Sequence[float]) -> str:
     v = [x for x in values if not math.isnan(x)]
-    return f"{min(v):.1f}–{max(v):.1f} %" if v else "none"
+    if not v:
+        return "none"
+    return f"{v[0]:.1f} %" if len(v) == 1 else f"{min(v):.1f}–{max(v):.1f} %"
 
 
 def _paper_i(paper: DictConfig, opt: str, sets: Sequence[str], stat: int = 0) -> list[float]:
@@ -195,10 +198,16 @@ def claim_ccmaes_vs_cobyla(table: pd.DataFrame, df: pd.DataFrame) -> list[str]:
             compared += 1
             if cc.min() < co.min():
                 better.append(s)
-    return ["### CCMA-ES's best run against COBYLA", "",
+    sub = table[table["init"].isin(ours_ok)].dropna(subset=["ccmaes_I", "cobyla_I"])
+    median_better = sub[sub["ccmaes_I"] > sub["cobyla_I"]]["init"].tolist()
+    return ["### CCMA-ES against COBYLA", "",
             "- Paper: CCMA-ES's best runs are better than COBYLA's; the medians of both are similar (about 40 %).",
             f"- Ours: the best CCMA-ES run beats COBYLA on {len(better)} of {compared} feasible sets"
-            + (f" ({', '.join(better)})" if better else "") + ".", ""]
+            + (f" ({', '.join(better)})" if better else "") + ".",
+            f"- Ours: the median CCMA-ES run beats COBYLA on {len(median_better)} of {len(sub)} feasible sets"
+            + (f" ({', '.join(median_better)})" if median_better else "")
+            + f"; mean I over them: CCMA-ES median {sub['ccmaes_I'].mean():.1f} %, COBYLA {sub['cobyla_I'].mean():.1f} %."
+            if len(sub) else "- Ours: no feasible set has both a CCMA-ES median and a COBYLA result.", ""]
 
 
 def claim_ags(table: pd.DataFrame, paper: DictConfig) -> list[str]:
@@ -256,7 +265,7 @@ def claim_convergence(df: pd.DataFrame, store: RunStore, init: str) -> list[str]
         return out + [f"- Ours: {init} is not in this grid.", ""]
     parts = []
     for opt in dict.fromkeys(runs["optimizer"]):
-        counts = []
+        counts, late = [], 0
         for key in runs[runs["optimizer"] == opt]["key"]:
             h = pd.read_csv(store.run_dir(key) / "history.csv")
             best = _best_so_far(h, len(h))
@@ -266,9 +275,12 @@ def claim_convergence(df: pd.DataFrame, store: RunStore, init: str) -> list[str]
             gain = first - last
             if gain > 0:
                 counts.append(int(np.nonzero(best <= first - CONVERGED * gain)[0][0]) + 1)
+                tail = best[int(LATE * len(best)):]
+                late += bool(tail[-1] < tail[0])
         n = int((runs["optimizer"] == opt).sum())
         if counts:
-            parts.append(f"{opt} {int(np.median(counts))}" + (f" ({len(counts)} of {n} runs improved)" if n > 1 else ""))
+            parts.append(f"{opt} {int(np.median(counts))}" + (f" ({len(counts)} of {n} runs improved)" if n > 1 else "")
+                         + f", still improving in the last {1 - LATE:.0%} of its roll-outs: {late} of {len(counts)}")
         else:
             parts.append(f"{opt} never improved on its start")
     out.append(f"- Ours on {init}: roll-outs until {CONVERGED:.0%} of the run's final improvement (median over runs): "
@@ -318,7 +330,7 @@ def rollout_profile(df: pd.DataFrame, store: RunStore) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def claim_profile(df: pd.DataFrame, store: RunStore) -> list[str]:
+def claim_profile(df: pd.DataFrame, store: RunStore, paper: DictConfig) -> list[str]:
     """What the optimizers' roll-outs looked like: a likely cause of small improvements."""
     prof = rollout_profile(df, store)
     if prof.empty:
@@ -337,14 +349,16 @@ def claim_profile(df: pd.DataFrame, store: RunStore) -> list[str]:
     if len(cc) and float(cc["feasible %"].iloc[0]) < LOW_FEASIBLE_PCT:
         cfg = _run_config(df, store, "ccmaes")
         sigma = float(cfg.optimizer.sigma)
+        budget = int(df[df["optimizer"] == "ccmaes"]["budget"].min())
         steps = ", ".join(f"{sigma * (hi - lo):.2f} m for {name}" for name, (lo, hi) in cfg.task.bounds.items())
         out.append(f"- CCMA-ES: only {float(cc['feasible %'].iloc[0]):.1f} % of its samples were feasible. Its steps "
                    f"start at σ = {sigma:g} of each weight's range (the paper's setting: {steps}), and "
                    "on our robot most such steps break a constraint (see the standing columns: the robot falls), "
-                   "so the run spends its budget adapting its covariance away from the constraints (Arnold & "
-                   "Hansen's update shrinks it by β = 0.1/(n+2) per violation) before it can improve. A likely "
-                   "cause of its small I here, and of a difference with the paper, whose landscape we do not know; "
-                   "larger budgets (the paper's K = 500) give it more time.")
+                   "so the run spends part of its budget adapting its covariance away from the constraints (Arnold & "
+                   "Hansen's update shrinks it by β = 0.1/(n+2) per violation) before it can improve: a likely "
+                   "cause of a part of the gap to the paper, whose landscape we do not know."
+                   + (f" This grid's K = {budget} is below the paper's {paper.budgets.ccmaes}: larger budgets give "
+                      "it more time." if budget < int(paper.budgets.ccmaes) else ""))
     return out + [""]
 
 
@@ -407,7 +421,7 @@ def write_report(out: Path, df: pd.DataFrame, table: pd.DataFrame, store: RunSto
     lines += claim_infeasible(table, df, paper)
     lines += claim_convergence(df, store, str(grid.figures.convergence_init))
     lines += claim_torques(df, store, grid.figures)
-    lines += claim_profile(df, store)
+    lines += claim_profile(df, store, paper)
     lines += budget_use(df, store, names)
     lines += differences(grid, df, paper, table)
     lines += compute_sessions(out)

@@ -76,4 +76,16 @@ def test_report_claims_from_infeasible_starts():
     assert "Ours (s1, s2)" in text and "cobyla found a feasible point from 1 of 2 (s1)" in text
     assert "ccmaes cannot start" in text
     text = "\n".join(claim_improvement(table, paper, "cobyla", "COBYLA"))
-    assert "Ours on the same sets: I 40.0–40.0 %" in text and "Paper (r1): I 35.6–35.6 %" in text
+    assert "Ours on the same sets: I 40.0 % (r1 40.0 %)" in text and "Paper (r1): I 35.6 %." in text
+
+
+def test_report_compares_ccmaes_with_cobyla_by_best_and_by_median():
+    from bench.table2.report import claim_ccmaes_vs_cobyla
+
+    df = _runs()
+    table = table2_frame(df, ["r1", "s1", "s2"], ["cobyla", "ccmaes"], Q)
+    text = "\n".join(claim_ccmaes_vs_cobyla(table, df))
+    # r1: CCMA-ES's best F 100 < COBYLA's 120; its median I 40 % ties COBYLA's 40 %, so does not beat it.
+    assert "the best CCMA-ES run beats COBYLA on 1 of 1 feasible sets (r1)" in text
+    assert "the median CCMA-ES run beats COBYLA on 0 of 1 feasible sets;" in text
+    assert "CCMA-ES median 40.0 %, COBYLA 40.0 %" in text
