@@ -23,7 +23,7 @@ from bench.table2.figures import _best_so_far
 from bench.table2.store import RunStore, atomic_write_text
 
 CONVERGED = 0.95  # a run has converged once it holds this fraction of its final improvement
-LATE = 0.9  # a run whose best still drops after this fraction of its roll-outs was cut by its budget
+LATE = 0.9  # the improvement a run makes after this fraction of its roll-outs shows whether K cut it short
 CLOSE_FRACTION = 0.25  # a mean I within this fraction of the paper's is reported as "close to" it
 LOW_FEASIBLE_PCT = 50.0  # below this share of feasible samples, the report explains CCMA-ES's small gains
 
@@ -135,7 +135,7 @@ def _range(values: Sequence[float]) -> str:
     v = [x for x in values if not math.isnan(x)]
     if not v:
         return "none"
-    return f"{v[0]:.1f} %" if len(v) == 1 else f"{min(v):.1f}–{max(v):.1f} %"
+    return f"{v[0]:.1f} %" if min(v) == max(v) else f"{min(v):.1f}–{max(v):.1f} %"
 
 
 def _paper_i(paper: DictConfig, opt: str, sets: Sequence[str], stat: int = 0) -> list[float]:
@@ -263,9 +263,9 @@ def claim_convergence(df: pd.DataFrame, store: RunStore, init: str) -> list[str]
     out = ["### Convergence (Fig. 5)", "", "- Paper: on r2, COBYLA and CCMA-ES converge much earlier than AGS."]
     if runs.empty:
         return out + [f"- Ours: {init} is not in this grid.", ""]
-    parts = []
+    parts, lates = [], []
     for opt in dict.fromkeys(runs["optimizer"]):
-        counts, late = [], 0
+        counts, late = [], []
         for key in runs[runs["optimizer"] == opt]["key"]:
             h = pd.read_csv(store.run_dir(key) / "history.csv")
             best = _best_so_far(h, len(h))
@@ -276,15 +276,18 @@ def claim_convergence(df: pd.DataFrame, store: RunStore, init: str) -> list[str]
             if gain > 0:
                 counts.append(int(np.nonzero(best <= first - CONVERGED * gain)[0][0]) + 1)
                 tail = best[int(LATE * len(best)):]
-                late += bool(tail[-1] < tail[0])
+                late.append(PERCENT * (tail[0] - tail[-1]) / gain)
         n = int((runs["optimizer"] == opt).sum())
         if counts:
-            parts.append(f"{opt} {int(np.median(counts))}" + (f" ({len(counts)} of {n} runs improved)" if n > 1 else "")
-                         + f", still improving in the last {1 - LATE:.0%} of its roll-outs: {late} of {len(counts)}")
+            parts.append(f"{opt} {int(np.median(counts))}" + (f" ({len(counts)} of {n} runs improved)" if n > 1 else ""))
+            lates.append(f"{opt} {np.nanmedian(late):.1f} %")
         else:
             parts.append(f"{opt} never improved on its start")
     out.append(f"- Ours on {init}: roll-outs until {CONVERGED:.0%} of the run's final improvement (median over runs): "
                + (", ".join(parts) if parts else "none") + ".")
+    if lates:
+        out.append(f"- Share of a run's improvement made in the last {1 - LATE:.0%} of its roll-outs (median over the "
+                   "runs that improved; a large share means the budget cut the run short): " + ", ".join(lates) + ".")
     return out + [""]
 
 
