@@ -131,11 +131,17 @@ def _start_margins(df: pd.DataFrame, store: RunStore) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _range(values: Sequence[float]) -> str:
-    v = [x for x in values if not math.isnan(x)]
+def _span(values: Sequence[float], fmt: str = ".1f", unit: str = "") -> str:
+    """'lo–hi' of the values that are numbers ('v' when all are equal, 'none' without any)."""
+    v = [float(x) for x in values if not math.isnan(x)]
     if not v:
         return "none"
-    return f"{v[0]:.1f} %" if min(v) == max(v) else f"{min(v):.1f}–{max(v):.1f} %"
+    lo, hi = min(v), max(v)
+    return (f"{lo:{fmt}}" if f"{lo:{fmt}}" == f"{hi:{fmt}}" else f"{lo:{fmt}}–{hi:{fmt}}") + unit
+
+
+def _range(values: Sequence[float]) -> str:
+    return _span(values, unit=" %")
 
 
 def _paper_i(paper: DictConfig, opt: str, sets: Sequence[str], stat: int = 0) -> list[float]:
@@ -230,7 +236,38 @@ def claim_ags(table: pd.DataFrame, paper: DictConfig) -> list[str]:
     return out + [""]
 
 
-def claim_infeasible(table: pd.DataFrame, df: pd.DataFrame, paper: DictConfig) -> list[str]:
+def ags_own_points(df: pd.DataFrame, store: RunStore) -> pd.DataFrame:
+    """Per AGS run: its feasible trial points other than x0, and the best F among them.
+
+    AGS never sees x0 (bench evaluates it apart), so its trial points do not depend on the
+    start: the best of them is the F* it reports from an infeasible start, where x0 cannot count.
+    """
+    rows = []
+    for r in df[(df["optimizer"] == "ags") & (df["status"] != FAILED)].itertuples():
+        h = pd.read_csv(store.run_dir(r.key) / "history.csv")
+        own = h[(h["index"] > 0) & h["feasible"].astype(bool)]
+        rows.append({"init": r.init, "trials": len(h) - 1, "feasible": len(own), "F_initial": r.F_initial,
+                     "F_best_own": float(own["f"].min()) if len(own) else math.nan})
+    return pd.DataFrame(rows, columns=["init", "trials", "feasible", "F_initial", "F_best_own"])
+
+
+def _ags_from_any_start(df: pd.DataFrame, store: RunStore) -> list[str]:
+    """What AGS would report from an infeasible start, read from its runs on feasible ones."""
+    own = ags_own_points(df, store)
+    own = own[own["F_initial"].notna()]
+    if own.empty:
+        return []
+    found = own.dropna(subset=["F_best_own"])
+    line = (f"- AGS ignores x0, so from an infeasible start it would make the same trial points and report the best "
+            f"feasible one. Its runs from our feasible starts found such a point on {len(found)} of {len(own)} sets")
+    if len(found):
+        above = PERCENT * (found["F_best_own"] / found["F_initial"] - 1)
+        line += (f" ({_span(found['feasible'], '.0f')} feasible of {_span(own['trials'], '.0f')} trials), best F "
+                 f"{_span(found['F_best_own'])}, {_span(above, '.0f', ' %')} above the start's F")
+    return [line + "."]
+
+
+def claim_infeasible(table: pd.DataFrame, df: pd.DataFrame, paper: DictConfig, store: RunStore) -> list[str]:
     _, ours_bad = _feasible_sets(table)
     out = ["### From infeasible starts", "",
            "- Paper: AGS and COBYLA found feasible points from all six infeasible starts (s1–s5, sall), COBYLA "
@@ -238,7 +275,7 @@ def claim_infeasible(table: pd.DataFrame, df: pd.DataFrame, paper: DictConfig) -
     if not ours_bad:
         out.append("- Ours: no start of this grid is infeasible, so the claim cannot be checked on this task "
                    "(see 1.); CCMA-ES ran from every start.")
-        return out + [""]
+        return out + _ags_from_any_start(df, store) + [""]
     found = {}
     for opt in dict.fromkeys(df["optimizer"]):
         runs = df[df["init"].isin(ours_bad) & (df["optimizer"] == opt) & (df["status"] != FAILED)]
@@ -421,7 +458,7 @@ def write_report(out: Path, df: pd.DataFrame, table: pd.DataFrame, store: RunSto
     lines += claim_improvement(table, paper, "ccmaes", "CCMA-ES")
     lines += claim_ccmaes_vs_cobyla(table, df)
     lines += claim_ags(table, paper)
-    lines += claim_infeasible(table, df, paper)
+    lines += claim_infeasible(table, df, paper, store)
     lines += claim_convergence(df, store, str(grid.figures.convergence_init))
     lines += claim_torques(df, store, grid.figures)
     lines += claim_profile(df, store, paper)

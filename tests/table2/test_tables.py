@@ -65,14 +65,15 @@ def test_start_figures_with_and_without_a_group(tmp_path):
     assert OmegaConf.is_config(cfg)
 
 
-def test_report_claims_from_infeasible_starts():
+def test_report_claims_from_infeasible_starts(tmp_path):
     from bench.table2.report import claim_infeasible, claim_improvement
+    from bench.table2.store import RunStore
     from bench.table2.settings import PROJECT_DIR
 
     df = _runs()
     table = table2_frame(df, ["r1", "s1", "s2"], ["cobyla", "ccmaes"], Q)
     paper = OmegaConf.load(PROJECT_DIR / load_settings([]).grid.report.paper)
-    text = "\n".join(claim_infeasible(table, df, paper))
+    text = "\n".join(claim_infeasible(table, df, paper, RunStore(tmp_path)))
     assert "Ours (s1, s2)" in text and "cobyla found a feasible point from 1 of 2 (s1)" in text
     assert "ccmaes cannot start" in text
     text = "\n".join(claim_improvement(table, paper, "cobyla", "COBYLA"))
@@ -89,3 +90,21 @@ def test_report_compares_ccmaes_with_cobyla_by_best_and_by_median():
     assert "the best CCMA-ES run beats COBYLA on 1 of 1 feasible sets (r1)" in text
     assert "the median CCMA-ES run beats COBYLA on 0 of 1 feasible sets;" in text
     assert "CCMA-ES median 40.0 %, COBYLA 40.0 %" in text
+
+
+def test_report_reads_what_ags_would_report_from_an_infeasible_start(tmp_path):
+    from bench.table2.report import claim_infeasible
+    from bench.table2.settings import PROJECT_DIR
+    from bench.table2.store import RunStore
+
+    df = runs_frame([_row("ags", "r1", 0, 200.0, True, 200.0, True)])
+    history = tmp_path / "ags-r1-0" / "history.csv"
+    history.parent.mkdir()
+    # x0 (index 0, feasible, F 200) must not count; of AGS's own trials, two are feasible: best F 250.
+    pd.DataFrame({"index": [0, 1, 2, 3, 4], "f": [200.0, 150.0, 300.0, 250.0, 90.0],
+                  "feasible": [True, False, True, True, False]}).to_csv(history, index=False)
+    table = table2_frame(df, ["r1"], ["ags"], Q)
+    paper = OmegaConf.load(PROJECT_DIR / load_settings([]).grid.report.paper)
+    text = "\n".join(claim_infeasible(table, df, paper, RunStore(tmp_path)))
+    assert "no start of this grid is infeasible" in text
+    assert "found such a point on 1 of 1 sets (2 feasible of 4 trials), best F 250.0, 25 % above" in text
