@@ -312,12 +312,13 @@ def claim_convergence(df: pd.DataFrame, store: RunStore, init: str) -> list[str]
             gain = first - last
             if gain > 0:
                 counts.append(int(np.nonzero(best <= first - CONVERGED * gain)[0][0]) + 1)
-                tail = best[int(LATE * len(best)):]
-                late.append(PERCENT * (tail[0] - tail[-1]) / gain)
+                # best at the cut; `first` when the run's first feasible point comes after it
+                at_cut = np.fmin(best[int(LATE * len(best))], first)
+                late.append(PERCENT * (at_cut - last) / gain)
         n = int((runs["optimizer"] == opt).sum())
         if counts:
             parts.append(f"{opt} {int(np.median(counts))}" + (f" ({len(counts)} of {n} runs improved)" if n > 1 else ""))
-            lates.append(f"{opt} {np.nanmedian(late):.1f} %")
+            lates.append(f"{opt} {np.median(late):.1f} %")
         else:
             parts.append(f"{opt} never improved on its start")
     out.append(f"- Ours on {init}: roll-outs until {CONVERGED:.0%} of the run's final improvement (median over runs): "

@@ -67,8 +67,8 @@ def test_start_figures_with_and_without_a_group(tmp_path):
 
 def test_report_claims_from_infeasible_starts(tmp_path):
     from bench.table2.report import claim_infeasible, claim_improvement
-    from bench.table2.store import RunStore
     from bench.table2.settings import PROJECT_DIR
+    from bench.table2.store import RunStore
 
     df = _runs()
     table = table2_frame(df, ["r1", "s1", "s2"], ["cobyla", "ccmaes"], Q)
