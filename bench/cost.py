@@ -39,6 +39,15 @@ class EffortCost:
         normalized = self.joint_weights(joints) * torque / effort_limit
         return float(np.sum(normalized**2) / torque.shape[1])
 
+    def per_joint(self, torque: np.ndarray, effort_limit: np.ndarray, joints: Sequence[str]) -> np.ndarray:
+        """Each joint's term of Eq. 13 (n_j,) for a torque series (T, n_j) in N·m; F is their sum."""
+        normalized = self.joint_weights(joints) * torque / effort_limit
+        return np.sum(normalized**2, axis=0) / torque.shape[1]
+
+    def charged(self, record: Record) -> np.ndarray:
+        """The torque series Eq. 13 charges (N·m): the motors', plus the joint stops' with
+        `count_limit_torque`."""
+        return record.torque + record.limit_torque if self.count_limit_torque else record.torque
+
     def of(self, record: Record, effort_limit: np.ndarray, joints: Sequence[str]) -> float:
-        torque = record.torque + record.limit_torque if self.count_limit_torque else record.torque
-        return self(torque, effort_limit, joints)
+        return self(self.charged(record), effort_limit, joints)

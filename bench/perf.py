@@ -1,6 +1,6 @@
 """Benchmark (not a test): what one roll-out costs, against its bare physics. `make bench`.
 
-    python -m bench.perf [repeats=5] [init=rall] [samples=60] [grid_rollouts=8] [other Hydra overrides]
+    python -m bench.perf [repeats=5] [init=all] [samples=60] [grid_rollouts=8] [other Hydra overrides]
 
 - `rollout_wall_s`: median over `repeats` roll-outs of the configured stack on `init`.
 - `physics_floor_s`: the same roll-out's physics alone: the same number of `mj_step` calls on
@@ -144,7 +144,7 @@ def peer_row(problem, states: list) -> dict:
     ctl = problem.rollout.controller
     refs = problem.references(problem.x0)
     mink_limits = [mink.ConfigurationLimit(ctl.model, gain=ctl.limit_gain, min_distance_from_limits=ctl.position_margin),
-                   mink.VelocityLimit(ctl.model, {j: ctl.velocity_limit for j in problem.robot.joints})]
+                   mink.VelocityLimit(ctl.model, dict(zip(problem.robot.joints, ctl.joint_speeds(problem.robot.joints))))]
     ours, peer = [], []
     for q, _, _, _, k in states:
         ctl.configuration.update(q)
@@ -203,7 +203,7 @@ def grid_rollouts(n_feasible: int) -> dict[str, int]:
 
 
 def main(argv: list[str]) -> int:
-    opts = {"repeats": 5, "init": "rall", "samples": 60, "grid_rollouts": 8, "feasible_starts": 12}
+    opts = {"repeats": 5, "init": "all", "samples": 60, "grid_rollouts": 8, "feasible_starts": 12}
     overrides = []
     for arg in argv:
         key, _, value = arg.partition("=")

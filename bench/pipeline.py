@@ -107,6 +107,21 @@ def fit_references(
     return promps, used
 
 
+def check_initial_posture(robot: Robot, controller: Any) -> None:
+    """The start must lie inside the controller's joint limits (the ranges less its margins):
+    a start outside them is pushed back by the limits in the first steps, a motion nobody asked for."""
+    model = getattr(controller, "model", None)
+    margin = getattr(controller, "position_margin", None)
+    if model is None or margin is None:
+        return
+    for joint, adr in zip(robot.joints, robot.qpos_adr):
+        lo, hi = model.jnt_range[model.joint(joint).id]
+        q = robot.qpos0[adr]
+        if not lo + margin - 1e-12 <= q <= hi - margin + 1e-12:
+            raise BenchError(f"robot.initial_posture.{joint}: {q:.4f} rad is outside the controller's joint limits "
+                             f"[{lo + margin:.4f}, {hi - margin:.4f}] rad (the range less position_margin and the servo's sag)")
+
+
 def early_stop(task: DictConfig) -> EarlyStop | None:
     """`task.early_stop` (null: off), checked to stop only where the standing constraints are
     already violated for good."""
@@ -127,7 +142,8 @@ def build(cfg: DictConfig) -> tuple[LiftProblem, dict[str, Any]]:
     robot: Robot = instantiate(cfg.robot, _convert_="all")
     solver = instantiate(cfg.solver, _convert_="all")
     controller = instantiate(cfg.controller, solver=solver, _recursive_=False)
-    controller.bind(robot.model, robot.sites, robot.joints)
+    controller.bind(robot.model, robot.sites, robot.joints, robot.static_sag)
+    check_initial_posture(robot, controller)
     task = cfg.task
     region = GraspRegion(**OmegaConf.to_container(task.grasp_region))
     rollout = Rollout(robot, controller, region, early_stop(task))
@@ -144,4 +160,6 @@ def build(cfg: DictConfig) -> tuple[LiftProblem, dict[str, Any]]:
         rollout, cost, constraints, promps, list(task.optimized),
         OmegaConf.to_container(task.bounds), duration, float(task.hold_s), float(task.failure_margin),
     )
-    return problem, {"ratios": k_used, "robot_changes": robot.changes, "duration_s": duration}
+    diagnostics = instantiate(cfg.diagnostics, _convert_="all") if cfg.get("diagnostics") else None
+    return problem, {"ratios": k_used, "robot_changes": robot.changes, "duration_s": duration,
+                     "diagnostics": diagnostics}

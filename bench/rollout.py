@@ -61,7 +61,8 @@ class Record:
     """What one roll-out measured, sampled at the control instants k = 0..T.
 
     `torque` (T, n_joints) is the mean motor torque over each control period (N·m);
-    `limit_torque` the mean torque the joint stops carried (N·m), which a cost may charge too.
+    `limit_torque` the mean torque the joint stops carried (N·m, signed in joint space: + from a
+    lower stop, − from an upper one), which a cost may charge too.
     """
 
     time: np.ndarray
@@ -119,6 +120,10 @@ class Rollout:
         self.limit_sensor_adr, self.motor_sensor_adr = (
             np.array([self.model.sensor_adr[self.model.sensor(f"{j}_{kind}").id] for j in robot.joints])
             for kind in ("limitfrc", "motorfrc"))
+        # MuJoCo's jointlimitfrc sensor is unsigned (the limit constraint's force); in joint
+        # space a lower stop pushes +, an upper one −. A period's stop is the one its joint was
+        # nearer to at either end of the period: right unless it touched both within 10 ms.
+        self.joint_range = self.model.jnt_range[[self.model.joint(j).id for j in robot.joints]]
 
     def run(self, references: Mapping[str, np.ndarray]) -> Record:
         """Play the references (name -> values at the T+1 control instants)."""
@@ -204,6 +209,7 @@ class Rollout:
 
         torque[:k_done] = sensor_sums[:k_done, self.motor_sensor_adr] / self.substeps
         limit_torque[:k_done] = sensor_sums[:k_done, self.limit_sensor_adr] / self.substeps
+        limit_torque[:k_done] *= self._stop_sign(joint_pos[:k_done + 1])
         if failure is not None or stopped is not None:  # hold the last measurement
             for arr in (root_pos, tilt, com, palms, joint_pos, payload):
                 arr[k_done + 1:] = arr[k_done]
@@ -216,6 +222,14 @@ class Rollout:
         return Record(times, {k: np.asarray(v) for k, v in references.items()}, root_pos, tilt, com, palms,
                       torque, limit_torque, joint_pos, ctrl, payload, grasp_step, failure,
                       info={"qp_fallbacks": fallbacks} if fallbacks else {}, stopped=stopped, n_simulated=k_done)
+
+    def _stop_sign(self, joint_pos: np.ndarray) -> np.ndarray:
+        """+1 where a period's joint was nearer its lower stop than its upper one (at the
+        period's start or end, rad), else −1: the sign of that stop's torque in joint space."""
+        lo, hi = self.joint_range[:, 0], self.joint_range[:, 1]
+        to_low = np.minimum(joint_pos[:-1] - lo, joint_pos[1:] - lo)
+        to_high = np.minimum(hi - joint_pos[:-1], hi - joint_pos[1:])
+        return np.where(to_low < to_high, 1.0, -1.0)
 
     def _in_grasp_region(self, palms: np.ndarray) -> bool:
         """Both palm points (rows of `palms`, m, world frame) in the grasp region (Eqs. 15–16)."""

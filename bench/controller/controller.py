@@ -13,8 +13,11 @@ Two priority schemes share the tasks and the limits (so they can be compared on 
 - `WeightedController`: one QP, every task weighted (levels scaled by `level_weights`);
   built with mink's own `build_ik`, i.e. exactly what `mink.solve_ik` solves.
 
-Limits: joint positions kept `position_margin` rad inside the model's joint ranges (so the
-physical stops are not leaned on) and joint speeds below `velocity_limit` rad/s. They are the
+Limits: joint positions kept `position_margin` rad inside the model's joint ranges, plus, with
+`sag_margin`, each joint's static servo sag under the load it can carry (`Robot.static_sag`: a
+position servo holding a load sits that far beyond its reference, so a fixed margin lets a
+loaded joint sag onto its stop while the QP obeys its limit), and joint speeds below
+`velocity_limit` rad/s. They are the
 same inequalities as mink's `ConfigurationLimit` and `VelocityLimit` (which the weighted backend
 uses as they are), but the cascade receives them as box bounds on the joint displacements: mink
 writes them as 4 x 32 general rows G dq <= h, while for hinge joints they are simple bounds,
@@ -23,6 +26,7 @@ which keep the QPs small and make the cascade's closed-form check a vector compa
 
 from __future__ import annotations
 
+import re
 import time
 from typing import Any, Mapping, Sequence
 
@@ -50,7 +54,10 @@ class StackController:
             parts, such as the waist's orientation and height), each with `_target_`.
         dt: control period (s).
         velocity_limit: joint speed bound (rad/s).
+        velocity_limits: per-joint exceptions, joint-name regex -> rad/s (first match wins);
+            0 holds a joint at its initial angle (the controller never moves it).
         position_margin: distance (rad) kept from the model's joint ranges.
+        sag_margin: keep each joint a further `joint_margins` (see `bind`) from its range.
         limit_gain: mink ConfigurationLimit gain in (0, 1].
         damping: Tikhonov regularization of every QP (units of dq squared).
         solver: a QP solver object with `solve(P, q, G, h, A, b, lb, ub, initvals)`.
@@ -60,11 +67,17 @@ class StackController:
 
     def __init__(self, stack: str, tasks: Mapping[str, Any], dt: float, velocity_limit: float,
                  position_margin: float, limit_gain: float, damping: float, solver: Any,
-                 fallback: Any = None):
+                 fallback: Any = None, sag_margin: bool = False,
+                 velocity_limits: Mapping[str, float] | None = None):
         self.stack = parse_stack(stack, known=list(tasks))
         self.dt = dt
         self.velocity_limit = velocity_limit
+        self.velocity_limits = dict(velocity_limits or {})
+        for pattern, limit in self.velocity_limits.items():
+            if not float(limit) >= 0:
+                raise BenchError(f"controller.velocity_limits.{pattern}: expected a speed >= 0 rad/s, got {limit}")
         self.position_margin = position_margin
+        self.sag_margin = bool(sag_margin)
         self.limit_gain = limit_gain
         self.damping = damping
         self.solver = solver
@@ -76,9 +89,16 @@ class StackController:
         # `_recursive_=False`): a task needs its name and the robot before it can exist.
         self.task_configs = OmegaConf.to_container(tasks) if isinstance(tasks, DictConfig) else dict(tasks)
 
-    def bind(self, model: mujoco.MjModel, sites: Mapping[str, str], joints: Sequence[str]) -> None:
-        """Attach to a robot model (the controller keeps its own copy of it)."""
+    def bind(self, model: mujoco.MjModel, sites: Mapping[str, str], joints: Sequence[str],
+             joint_margins: Mapping[str, float] | None = None) -> None:
+        """Attach to a robot model (the controller keeps its own copy of it). With
+        `sag_margin`, `joint_margins` (joint -> rad, the robot's static servo sags) narrow the
+        copy's joint ranges, so that every limit below keeps that much further from the stops."""
         self.model = _kinematic_copy(model)
+        if self.sag_margin:
+            for joint, margin in (joint_margins or {}).items():
+                lo, hi = self.model.jnt_range[self.model.joint(joint).id]
+                self.model.jnt_range[self.model.joint(joint).id] = (lo + margin, hi - margin)
         self.levels: list[list[mink.Task]] = []
         for level in self.stack.levels:
             parts: list[mink.Task] = []
@@ -97,7 +117,7 @@ class StackController:
         self._addresses = (self.model._address, self.configuration.data._address)
         self.limits = [
             mink.ConfigurationLimit(self.model, gain=self.limit_gain, min_distance_from_limits=self.position_margin),
-            mink.VelocityLimit(self.model, {j: self.velocity_limit for j in joints}),
+            mink.VelocityLimit(self.model, dict(zip(joints, self.joint_speeds(joints)))),
         ]
         ids = [self.model.joint(j).id for j in joints]
         self.joint_qpos = self.model.jnt_qposadr[ids]
@@ -105,11 +125,18 @@ class StackController:
         ranges = self.model.jnt_range[ids]
         self._q_low = ranges[:, 0] + self.position_margin
         self._q_high = ranges[:, 1] - self.position_margin
-        self._dq_max = self.velocity_limit * self.dt
+        self._dq_max = self.joint_speeds(joints) * self.dt
+        self._held = self.joint_dof[self._dq_max == 0].astype(np.int64)  # dofs the controller never moves
         self._lb = np.full(self.model.nv, -np.inf)  # floating base: unbounded
         self._ub = np.full(self.model.nv, np.inf)
         self._dq_lo, self._dq_hi = np.zeros(len(ids)), np.zeros(len(ids))  # see `joint_bounds`
         self.timings: dict[str, float] | None = None  # stage -> seconds, when profiling
+
+    def joint_speeds(self, joints: Sequence[str]) -> np.ndarray:
+        """Each joint's speed bound (rad/s): `velocity_limits`' first matching pattern, else
+        `velocity_limit`."""
+        return np.array([next((float(v) for p, v in self.velocity_limits.items() if re.fullmatch(p, j)),
+                              float(self.velocity_limit)) for j in joints])
 
     def reset(self, qpos: np.ndarray) -> np.ndarray:
         """Start from configuration `qpos`; every task holds its initial value. Returns the
@@ -170,8 +197,9 @@ class StackController:
 class HQPController(StackController):
     """Strict priorities: level k never degrades the optimum of levels 1..k-1."""
 
-    def bind(self, model: mujoco.MjModel, sites: Mapping[str, str], joints: Sequence[str]) -> None:
-        super().bind(model, sites, joints)
+    def bind(self, model: mujoco.MjModel, sites: Mapping[str, str], joints: Sequence[str],
+             joint_margins: Mapping[str, float] | None = None) -> None:
+        super().bind(model, sites, joints, joint_margins)
         # A QP solver runs the levels one by one in `Cascade`; a solver that solves whole
         # hierarchies itself (DAQP's native mode) builds its own.
         self._limit_rows = None
@@ -224,13 +252,17 @@ class HQPController(StackController):
 
     def level_rows(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Every level's (A, b) at the current configuration and targets (the arrays are
-        reused from step to step: copy them to keep them)."""
+        reused from step to step: copy them to keep them). The columns of held joints (speed
+        bound 0) are zero: no task can ask for what the bounds forbid, so a level's damped
+        least-squares optimum stays the constrained one (no QP for a bound it would break)."""
         if self._task_rows is not None:
             task_kernels.task_rows(*self._task_rows)
         else:
             for fill, jac, err in self._fills:
                 fill(self.configuration, jac, err)
             gather_rows(self._src_jac, self._src_err, self._rows, self._scale, self._rhs, self._A, self._b)
+        if self._held.size:
+            self._A[:, self._held] = 0.0
         return self._level_views
 
     def solve(self) -> np.ndarray:
@@ -265,8 +297,9 @@ class WeightedController(StackController):
             )
         self.level_weights = [float(w) for w in level_weights]
 
-    def bind(self, model: mujoco.MjModel, sites: Mapping[str, str], joints: Sequence[str]) -> None:
-        super().bind(model, sites, joints)
+    def bind(self, model: mujoco.MjModel, sites: Mapping[str, str], joints: Sequence[str],
+             joint_margins: Mapping[str, float] | None = None) -> None:
+        super().bind(model, sites, joints, joint_margins)
         for weight, level in zip(self.level_weights, self.levels):
             for task in level:
                 task.cost = task.cost * weight
@@ -289,9 +322,9 @@ def joint_bounds(q, joint_qpos, q_low, q_high, gain, dq_max, lo_out, hi_out):
     Compiled: in NumPy these are ~8 small calls (~9 µs) per control step."""
     for i in range(joint_qpos.size):
         qi = q[joint_qpos[i]]
-        hi = min(gain * (q_high[i] - qi), dq_max)
+        hi = min(gain * (q_high[i] - qi), dq_max[i])
         hi_out[i] = hi
-        lo_out[i] = min(max(gain * (q_low[i] - qi), -dq_max), hi)
+        lo_out[i] = min(max(gain * (q_low[i] - qi), -dq_max[i]), hi)
 
 
 def _kinematic_copy(model: mujoco.MjModel) -> mujoco.MjModel:

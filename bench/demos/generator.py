@@ -1,6 +1,6 @@
 """Generate the embedded demonstrations: 9 box lifts of a human model, written as MVNX files.
 
-    python -m bench.demos.generator [--out DIR]      # default: bench/data/demos/
+    python -m bench.demos.generator [--out DIR] [--config FILE]   # default: bench/data/demos/, its generator.yaml
 
 Every number lives in `bench/data/demos/generator.yaml` (with its sources). The model:
 
@@ -13,7 +13,8 @@ Every number lives in `bench/data/demos/generator.yaml` (with its sources). The 
   +X), Y left, Z up. Positions are metres.
 - **Inputs of a lift.** Each frame is fixed by a progress s(t) ∈ [0, 1] (minimum-jerk
   10τ³ − 15τ⁴ + 6τ⁵, so velocities and accelerations start and end at zero): pelvis (hip
-  midpoint) height = standing − drop·s, trunk flexion = flexion·s, shoulder protraction =
+  midpoint) height = standing − drop·s, trunk flexion = flexion·s (drop and flexion those of
+  the bottom posture, see Grasp), shoulder protraction =
   protraction·s, arm angles interpolated between a rest posture and the grasp posture.
   Phases: stand still, descend (s 0 → 1), hold, stand up with the box (s 1 → 0, the arms
   going to a carrying posture), stand still.
@@ -21,15 +22,19 @@ Every number lives in `bench/data/demos/generator.yaml` (with its sources). The 
   so that the whole-body CoM X sits at a point over the feet (quiet standing value, moving
   slightly forward while reaching, `com_x_shift`·s). The knee follows from the 2-link leg IK
   (ankle → hip), bending forward.
-- **Grasp.** At the bottom the hands must hold the handles (one at each shoulder's Y): the
-  bottom posture is solved with the arms' 2-link IK (upper arm; forearm + hand up to the grip
-  point in the fingers) reaching the handle inside the balance root find. Its arm angles end
-  the descent's interpolation, so the descent ends exactly on the handles. The written hand
-  (RightHand, the wrist) is therefore `grip_along_hand`·hand length short of the handle, along
-  the forearm.
+- **Grasp.** The box is the robot's: the human's hand point (RightHand, the wrist) goes at the
+  grasp where the robot's grasp target maps to through the inverse of Eq. 10,
+  y_h = y_h0 + (y_r − y_r0) / k, with the start points and the hands' ratio k of bench's own
+  retargeting (`bench.pipeline`, the robot of `grasp.robot_overrides`). The arms reach it nearly
+  straight (a fixed elbow flexion), and each strategy's depth is what reaching it takes: a
+  squat keeps its trunk flexion and bends the legs (the pelvis drop is solved), a stoop keeps
+  its knees nearly straight (a small pelvis drop) and flexes the trunk (solved). The handles
+  follow from the grip: `grip_along_hand`·hand length beyond the wrist along the forearm, at
+  each shoulder's Y. The bottom's arm angles end the descent's interpolation.
 - **Variation.** Each demonstration draws, from `numpy.random.default_rng(seed)` in a fixed
-  order, uniform relative variations of its depth (drop and trunk flexion), timing (the still
-  phases) and speed (the moving phases).
+  order, uniform relative variations of its depth (the strategy's fixed input: the squat's
+  trunk flexion, the stoop's knee flexion), timing (the still phases) and speed (the moving
+  phases).
 
 Output: the 23 Xsens segment origins (proximal joints: Pelvis = hip midpoint, RightUpperLeg =
 right hip, RightLowerLeg = knee, RightFoot = ankle, RightToe = ball of the foot,
@@ -103,11 +108,6 @@ class Body:
     def support_x(self) -> tuple[float, float]:
         """Heel and toe X (m, world): the feet's extent on the floor."""
         return -self.heel, self.length["foot"] - self.heel
-
-    @property
-    def reach(self) -> float:
-        """Second link of the arm IK: elbow -> grip point, m (hand in line with forearm)."""
-        return self.length["forearm"] + self.grip
 
 
 def build_body(cfg: DictConfig) -> Body:
@@ -212,18 +212,6 @@ def body_com(body: Body, points: dict[str, np.ndarray]) -> np.ndarray:
     return weighted / total
 
 
-def arm_ik(body: Body, shoulder: np.ndarray, target: np.ndarray) -> tuple[float, float]:
-    """Upper-arm angle and elbow flexion (rad) that put the grip point on `target` (x, z);
-    the elbow flexes forward (forearm rotated forward of the upper arm)."""
-    # a forward-flexed forearm puts the elbow behind the shoulder -> target line
-    elbow_point = _two_link(shoulder, target, body.length["upper_arm"], body.reach, bend=1.0)
-    upper = elbow_point - shoulder
-    lower = target - elbow_point
-    arm = float(np.arctan2(upper[0], -upper[1]))
-    forearm = float(np.arctan2(lower[0], -lower[1]))
-    return arm, max(forearm - arm, 0.0)
-
-
 # ----------------------------------------------------------------------------- balance
 
 
@@ -238,7 +226,7 @@ def balanced_hip_x(
 ) -> float:
     """Hip X (m) that puts the whole-body CoM X on `com_x` (m) for a hip height `hip_z` (m),
     a trunk flexion `trunk` (rad) and a shoulder protraction (m).
-    `arms(shoulder) -> (arm, elbow)` gives the arm angles (fixed, or the IK to the handle).
+    `arms(hip) -> (arm, elbow)` gives the arm angles (fixed, or aimed at the hand target).
     The bracket spans the hip positions the legs can reach (straight legs at either end)."""
     rise = hip_z - body.length["ankle_height"]
     half = np.sqrt(body.leg**2 - rise**2) - cfg.solver.leg_margin
@@ -262,12 +250,13 @@ def balanced_hip_x(
 
 @dataclass(frozen=True)
 class LiftPlan:
-    """One demonstration: strategy, bottom posture (m, deg) and phase durations (s)."""
+    """One demonstration: strategy, the fixed input of its bottom posture (m or deg; the other
+    one, None, is solved from the grasp, see `bottom_posture`) and phase durations (s)."""
 
     name: str
     strategy: str
-    pelvis_drop: float
-    trunk_flexion_deg: float
+    trunk_flexion_deg: float | None
+    knee_flexion_deg: float | None
     com_x_shift: float
     stand_before: float
     descend: float
@@ -285,6 +274,10 @@ def make_plans(cfg: DictConfig) -> list[LiftPlan]:
     rng = np.random.default_rng(cfg.seed)
     var, timing, plans = cfg.variation, cfg.timing, []
     for strategy, lift in cfg.lifts.items():
+        fixed = [key for key in ("trunk_flexion", "knee_flexion") if key in lift]
+        if len(fixed) != 1:
+            raise DemoError(f"lifts.{strategy}: expected exactly one of trunk_flexion, knee_flexion "
+                            f"(the other follows from the grasp), got {fixed}")
         for name in lift.names:
             u_depth, u_timing, u_speed = rng.uniform(-1.0, 1.0, size=3)
             depth = 1 + var.depth * u_depth
@@ -294,8 +287,8 @@ def make_plans(cfg: DictConfig) -> list[LiftPlan]:
                 LiftPlan(
                     name=str(name),
                     strategy=str(strategy),
-                    pelvis_drop=lift.pelvis_drop * depth,
-                    trunk_flexion_deg=lift.trunk_flexion * depth,
+                    trunk_flexion_deg=lift.trunk_flexion * depth if "trunk_flexion" in lift else None,
+                    knee_flexion_deg=lift.knee_flexion * depth if "knee_flexion" in lift else None,
                     com_x_shift=float(lift.com_x_shift),
                     stand_before=timing.stand_before * still,
                     descend=timing.descend / speed,
@@ -305,6 +298,142 @@ def make_plans(cfg: DictConfig) -> list[LiftPlan]:
                 )
             )
     return plans
+
+
+# ----------------------------------------------------------------------------- the grasp
+
+
+def standing_points(cfg: DictConfig, body: Body) -> dict[str, np.ndarray]:
+    """Sagittal points of the first frame: standing, arms at rest, CoM balanced (m)."""
+    posture, rad = cfg.posture, np.deg2rad
+    rest = (rad(posture.rest_arms.shoulder), rad(posture.rest_arms.elbow))
+    z = _standing_hip_z(cfg, body)
+    x = balanced_hip_x(cfg, body, z, 0.0, 0.0, posture.com_x_standing, lambda _: rest)
+    return sagittal_points(body, np.array([x, z]), 0.0, *rest, 0.0)
+
+
+def _standing_hip_z(cfg: DictConfig, body: Body) -> float:
+    return body.length["ankle_height"] + body.leg - cfg.posture.standing_hip_lowering
+
+
+def hand_target(cfg: DictConfig, body: Body) -> np.ndarray:
+    """The human's hand point (the wrist, RightHand) at the grasp, sagittal (x, z) in m: the
+    robot's grasp target `grasp.robot_target` through the inverse of Eq. 10,
+    y_h = y_h0 + (y_r − y_r0) / k, with bench's own start points and ratio for the hands
+    (`retarget.trajectories.hand_x`/`hand_z` of the bench config, robot of `grasp.robot_overrides`)."""
+    from hydra.utils import instantiate
+
+    from bench.config import load_config as bench_config
+    from bench.pipeline import initial_data, robot_limbs, robot_point
+    from bench.retarget import FLOOR, chain_length
+
+    bench = bench_config(list(cfg.grasp.robot_overrides))
+    robot = instantiate(bench.robot, _convert_="all")
+    data = initial_data(robot)
+    start = _segment_positions(body, standing_points(cfg, body))
+    segment = dict(zip(SEGMENTS, start))
+    target, axes = cfg.grasp.robot_target, {"x": 0, "z": 2}
+    out = []
+    for name in ("hand_x", "hand_z"):
+        spec = bench.retarget.trajectories[name]
+        limb = spec.limb
+        human = chain_length([p if p == FLOOR else segment[p] for p in bench.retarget.human_limbs[limb]])
+        k = robot_limbs(robot, data, {limb: robot.limbs[limb]})[limb] / human
+        axis = axes[spec.axis]
+        y_r0 = float(robot_point(robot.model, data, robot, spec.robot)[axis])
+        out.append(segment[spec.human][axis] + (float(target[spec.axis]) - y_r0) / k)
+    return np.array(out)
+
+
+@dataclass(frozen=True)
+class Bottom:
+    """The bottom of a lift: hip (x, z) in m, trunk flexion, arm angle and elbow flexion (rad)."""
+
+    hip: np.ndarray
+    trunk: float
+    arm: float
+    elbow: float
+
+
+def aim_arm(body: Body, shoulder: np.ndarray, target: np.ndarray, elbow: float) -> tuple[float, float]:
+    """Upper-arm angle (rad from the downward vertical) that points an arm with elbow flexion
+    `elbow` (rad, forward) from `shoulder` at the wrist position `target` (x, z); the upper arm
+    lies behind the shoulder -> wrist line by the angle the bent elbow opens."""
+    ua, fa = body.length["upper_arm"], body.length["forearm"]
+    reach = np.sqrt(ua**2 + fa**2 + 2 * ua * fa * np.cos(elbow))
+    offset = target - shoulder
+    behind = np.arcsin(fa * np.sin(elbow) / reach)
+    return float(np.arctan2(offset[0], -offset[1]) - behind), elbow
+
+
+def knee_flexion(body: Body, hip: np.ndarray) -> float:
+    """Knee flexion (rad) of the leg from the fixed ankle to `hip` (x, z, m): 0 when straight."""
+    ankle = np.array([0.0, body.length["ankle_height"]])
+    d = min(float(np.hypot(*(hip - ankle))), body.leg)
+    t, s = body.length["thigh"], body.length["shank"]
+    return float(np.pi - np.arccos(np.clip((t**2 + s**2 - d**2) / (2 * t * s), -1.0, 1.0)))
+
+
+def bottom_posture(cfg: DictConfig, body: Body, plan: LiftPlan, wrist: np.ndarray) -> Bottom:
+    """The balanced bottom posture whose wrist is on `wrist` (x, z, m) with the arms at the
+    grasp's elbow flexion. A squat keeps the plan's trunk flexion and bends the legs as far
+    as that takes (the pelvis drop is solved); a stoop keeps the plan's knee flexion (the
+    pelvis drop that gives it, for each trunk posture) and flexes the trunk as far as that
+    takes. 1-D root finds (brentq): the shoulder's distance to the wrist target against the
+    bent arm's reach, and for the stoop the drop that bends the knee as planned; the hip's X is
+    balanced inside both."""
+    rad, grasp = np.deg2rad, cfg.grasp
+    elbow = rad(grasp.elbow_flexion)
+    ua, fa = body.length["upper_arm"], body.length["forearm"]
+    reach = np.sqrt(ua**2 + fa**2 + 2 * ua * fa * np.cos(elbow))
+    stand_z = _standing_hip_z(cfg, body)
+    protraction, com_x = cfg.posture.shoulder_protraction, cfg.posture.com_x_standing + plan.com_x_shift
+    xtol = cfg.solver.balance_xtol
+
+    def balanced(drop: float, trunk: float) -> np.ndarray:
+        def arms(hip: np.ndarray) -> tuple[float, float]:
+            shoulder = sagittal_points(body, hip, trunk, 0.0, 0.0, protraction)["shoulder"]
+            return aim_arm(body, shoulder, wrist, elbow)
+
+        z = stand_z - drop
+        return np.array([balanced_hip_x(cfg, body, z, trunk, protraction, com_x, arms), z])
+
+    def posture(v: float) -> tuple[np.ndarray, float]:
+        if plan.trunk_flexion_deg is not None:  # squat: v is the pelvis drop
+            return balanced(v, rad(plan.trunk_flexion_deg)), rad(plan.trunk_flexion_deg)
+        # stoop: v is the trunk flexion; the hip on the circle the bent leg reaches, balanced
+        t, s = body.length["thigh"], body.length["shank"]
+        knee = rad(plan.knee_flexion_deg)
+        leg = np.sqrt(t**2 + s**2 + 2 * t * s * np.cos(knee))
+        ankle_z = body.length["ankle_height"]
+
+        def hip_at(lean: float) -> np.ndarray:  # lean: the ankle -> hip line from the vertical
+            return np.array([leg * np.sin(lean), ankle_z + leg * np.cos(lean)])
+
+        def com_error(lean: float) -> float:
+            hip = hip_at(lean)
+            shoulder = sagittal_points(body, hip, v, 0.0, 0.0, protraction)["shoulder"]
+            points = sagittal_points(body, hip, v, *aim_arm(body, shoulder, wrist, elbow), protraction)
+            return float(body_com(body, points)[0] - com_x)
+
+        return hip_at(brentq(com_error, -np.pi / 3, np.pi / 3, xtol=xtol)), v
+
+    def residual(v: float) -> float:
+        hip, trunk = posture(v)
+        shoulder = sagittal_points(body, hip, trunk, 0.0, 0.0, protraction)["shoulder"]
+        return float(np.hypot(*(wrist - shoulder)) - reach)
+
+    lo, hi = (grasp.pelvis_drop_range if plan.trunk_flexion_deg is not None
+              else np.deg2rad(list(grasp.trunk_flexion_range)))
+    try:
+        v = float(brentq(residual, lo, hi, xtol=xtol))
+    except ValueError:
+        raise DemoError(f"{plan.name}: the hand target x={wrist[0]:.3f}, z={wrist[1]:.3f} m is out of the "
+                        f"{plan.strategy}'s reach") from None
+    hip, trunk = posture(v)
+    shoulder = sagittal_points(body, hip, trunk, 0.0, 0.0, protraction)["shoulder"]
+    arm, elbow = aim_arm(body, shoulder, wrist, elbow)
+    return Bottom(hip=hip, trunk=trunk, arm=arm, elbow=elbow)
 
 
 def minimum_jerk(tau: np.ndarray) -> np.ndarray:
@@ -336,38 +465,19 @@ def _segment_positions(body: Body, points: dict[str, np.ndarray]) -> np.ndarray:
     return np.array(rows)
 
 
-def simulate(cfg: DictConfig, body: Body, plan: LiftPlan, path: str = "") -> Recording:
-    """Sample one lift at the configured frame rate (see the module docstring)."""
-    posture, box = cfg.posture, cfg.box
-    rad = np.deg2rad
-    stand_z = body.length["ankle_height"] + body.leg - posture.standing_hip_lowering
-    trunk_max = rad(plan.trunk_flexion_deg)
+def simulate(cfg: DictConfig, body: Body, plan: LiftPlan, wrist: np.ndarray, path: str = "") -> Recording:
+    """Sample one lift at the configured frame rate (see the module docstring); `wrist` is the
+    hand point's target at the grasp (x, z, m: `hand_target`)."""
+    posture, rad = cfg.posture, np.deg2rad
+    stand_z = _standing_hip_z(cfg, body)
     rest = (rad(posture.rest_arms.shoulder), rad(posture.rest_arms.elbow))
     carry = (rad(posture.carry_arms.shoulder), rad(posture.carry_arms.elbow))
-    handle = np.array([box.handle_forward, box.handle_height])
     protraction = posture.shoulder_protraction  # at the grasp; 0 when standing
+    bottom = bottom_posture(cfg, body, plan, wrist)
+    drop, trunk_max, grasp = stand_z - bottom.hip[1], bottom.trunk, (bottom.arm, bottom.elbow)
 
     def com_target(s: float) -> float:
         return posture.com_x_standing + plan.com_x_shift * s
-
-    # bottom posture: arms on the handles, hip X balanced
-    bottom_z = stand_z - plan.pelvis_drop
-
-    def reach_handle(hip: np.ndarray) -> tuple[float, float]:
-        shoulder = sagittal_points(body, hip, trunk_max, 0.0, 0.0, protraction)["shoulder"]
-        return arm_ik(body, shoulder, handle)
-
-    hip_x = balanced_hip_x(
-        cfg, body, bottom_z, trunk_max, protraction, com_target(1.0), reach_handle
-    )
-    bottom_hip = np.array([hip_x, bottom_z])
-    grasp = reach_handle(bottom_hip)
-    grip = sagittal_points(body, bottom_hip, trunk_max, *grasp, protraction)["grip"]
-    if np.hypot(*(grip - handle)) > cfg.solver.grasp_tolerance:
-        raise DemoError(
-            f"{plan.name}: handle out of reach (grip stops at "
-            f"x={grip[0]:.3f}, z={grip[1]:.3f} m); deepen the lift or move the box"
-        )
 
     t0 = plan.stand_before
     t_up = t0 + plan.descend + plan.hold
@@ -382,7 +492,7 @@ def simulate(cfg: DictConfig, body: Body, plan: LiftPlan, path: str = "") -> Rec
             s = 1.0 - float(minimum_jerk((t - t_up) / plan.ascend))
             start = carry
         arms = tuple(a + (g - a) * s for a, g in zip(start, grasp))
-        hip_z = stand_z - plan.pelvis_drop * s
+        hip_z = stand_z - drop * s
         x = balanced_hip_x(
             cfg, body, hip_z, trunk_max * s, protraction * s, com_target(s), lambda _: arms
         )
@@ -394,32 +504,49 @@ def simulate(cfg: DictConfig, body: Body, plan: LiftPlan, path: str = "") -> Rec
     return Recording(path, float(cfg.frame_rate_hz), SEGMENTS, time_s, positions, com)
 
 
+def describe(cfg: DictConfig, body: Body, plan: LiftPlan, wrist: np.ndarray) -> dict[str, float]:
+    """A plan's bottom posture in words a reader checks: pelvis drop (m), trunk and knee
+    flexion (deg), the wrist and the handle (x, z, m)."""
+    bottom = bottom_posture(cfg, body, plan, wrist)
+    points = sagittal_points(body, bottom.hip, bottom.trunk, bottom.arm, bottom.elbow,
+                             cfg.posture.shoulder_protraction)
+    return {"pelvis_drop_m": _standing_hip_z(cfg, body) - float(bottom.hip[1]),
+            "trunk_flexion_deg": float(np.degrees(bottom.trunk)),
+            "knee_flexion_deg": float(np.degrees(knee_flexion(body, bottom.hip))),
+            "wrist_x": float(points["wrist"][0]), "wrist_z": float(points["wrist"][1]),
+            "handle_x": float(points["grip"][0]), "handle_z": float(points["grip"][1])}
+
+
 def generate(out_dir: str | Path = DATA_DIR, config: str | Path = CONFIG_PATH) -> list[Path]:
     """Write r1..r4 and s1..s5 as `<out_dir>/<name>.mvnx`; returns the paths written."""
     cfg = load_config(config)
     body = build_body(cfg)
     written = []
-    for plan in make_plans(cfg):
-        path = Path(out_dir) / f"{plan.name}.mvnx"
-        try:
-            recording = simulate(cfg, body, plan, str(path))
-        except DemoError as error:  # name the parameter file that cannot be realised
-            raise DemoError(f"{config}: {error}") from None
-        comment = (
-            f"bench.demos.generator: {plan.name} {plan.strategy} lift of a Winter human model "
-            f"(H {cfg.human.height} m, {cfg.human.mass} kg); segment origins and CoM in m, "
-            "world frame: origin on the floor between the ankles, X forward, Y left, Z up"
-        )
-        write_mvnx(path, recording, subject_label=cfg.subject_label, comment=comment)
-        written.append(path)
+    try:
+        wrist = hand_target(cfg, body)
+        for plan in make_plans(cfg):
+            path = Path(out_dir) / f"{plan.name}.mvnx"
+            recording = simulate(cfg, body, plan, wrist, str(path))
+            comment = (
+                f"bench.demos.generator: {plan.name} {plan.strategy} lift of a Winter human model "
+                f"(H {cfg.human.height} m, {cfg.human.mass} kg); segment origins and CoM in m, "
+                "world frame: origin on the floor between the ankles, X forward, Y left, Z up"
+            )
+            write_mvnx(path, recording, subject_label=cfg.subject_label, comment=comment)
+            written.append(path)
+    except DemoError as error:  # name the parameter file that cannot be realised
+        raise DemoError(f"{config}: {error}") from None
     return written
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=DATA_DIR, help="output folder")
+    parser.add_argument("--config", type=Path, default=CONFIG_PATH, help="the generator's parameters (YAML)")
     args = parser.parse_args(argv)
-    for path in generate(args.out):
+    if not args.config.is_file():
+        parser.error(f"--config: no such file: {args.config}")
+    for path in generate(args.out, args.config):
         print(path)
 
 

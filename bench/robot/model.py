@@ -19,7 +19,13 @@ fight mink's and our own pin). What we change in the URDF, and why:
 - A free joint on the root, yawed so that the robot faces world +X; position servos on every
   joint whose motor force saturates at the URDF effort limit; a joint-limit force sensor per
   joint (so that effort carried by a joint stop can be charged, see `bench.cost`); two payload
-  bodies at the palms, massless until the grasp (the 1 kg box as added mass, 0.5 kg per hand).
+  bodies, massless until the grasp (the 1 kg box as added mass, half at each point of
+  `payload_at`: the distal end of each forearm by default, see conf/robot/icub_nancy01.yaml).
+- Joint ranges: with ``joint_limits: hardware`` the robot's own firmware ranges
+  (`hardware_limits`) replace the URDF's, for the physics' stops and the controller alike.
+- Each joint's static servo sag under the load it can carry (`Robot.static_sag`, rad): the
+  gravity torque of what it supports over its servo's kp, so that the controller can keep a
+  loaded joint off its stop rather than a fixed distance from it.
 
 Frames: world X forward, Y left, Z up, origin on the floor midway between the soles.
 Units: metres, radians, kilograms, N·m.
@@ -73,6 +79,7 @@ class Robot:
     payload_mass: float
     limbs: dict[str, list[str]] = field(default_factory=dict)
     changes: list[str] = field(default_factory=list)
+    static_sag: dict[str, float] = field(default_factory=dict)  # joint -> rad, see `static_sag`
 
     @property
     def qpos_adr(self) -> np.ndarray:
@@ -217,8 +224,11 @@ def build_robot(
     friction: Sequence[float] = (1.0, 0.005, 0.0001),
     base_yaw: float = math.pi,
     payload_mass: float = 1.0,
+    payload_at: Sequence[str] = ("site:l_hand", "site:r_hand"),
     sanitize: Mapping[str, Any] | None = None,
     limbs: Mapping[str, Sequence[str]] | None = None,
+    joint_limits: str = "urdf",
+    hardware_limits: Mapping[str, Sequence[float]] | None = None,
     name: str | None = None,
 ) -> Robot:
     """Compile the physics scene for one URDF.
@@ -235,7 +245,13 @@ def build_robot(
         armature: reflected rotor inertia added to every joint (kg m^2).
         sole_thickness: height of the sole boxes (m). friction: sole-floor friction coefficients.
         base_yaw: yaw (rad) of the root so that the robot faces world +X.
-        payload_mass: the box (kg), split evenly between the hands at the grasp instant.
+        payload_mass: the box (kg), split evenly between the `payload_at` points at the grasp instant.
+        payload_at: where the box's weight acts, one point per hand: ``site:ROLE`` (a frame
+            of `frames`, e.g. the palm) or ``joint:NAME`` (that joint's anchor, on the body
+            that carries the joint: ``joint:l_wrist_pitch`` is the distal end of the forearm).
+        joint_limits: ``urdf`` (the URDF's joint ranges) or ``hardware`` (`hardware_limits`
+            where given, the URDF's elsewhere).
+        hardware_limits: joint -> [min, max] in degrees, the robot's firmware ranges.
         sanitize: ``density_kg_m3``, ``boundmass`` (kg), ``boundinertia`` (kg m^2) and
             ``inertia_overrides`` ({link: {ixx: value}}), see the module docstring.
         limbs: limb name -> chain of points for retargeting (see `bench.pipeline.robot_point`).
@@ -290,9 +306,14 @@ def build_robot(
         root = root.parent
     root.add_freejoint(name="floating_base")
 
+    changes += _apply_joint_limits(spec, joint_limits, hardware_limits)
+
+    if len(payload_at) != 2:
+        raise BenchError(f"robot.payload_at: expected one point per hand (2), got {list(payload_at)}")
     payload = []
-    for role in ("l_hand", "r_hand"):
-        body = bodies[frames[role]].add_body(name=f"payload_{role}")
+    for role, point in zip(("l_hand", "r_hand"), payload_at):
+        parent, pos = _payload_anchor(spec, bodies, frames, point)
+        body = parent.add_body(name=f"payload_{role}", pos=pos)
         body.mass = 0.0
         payload.append(body.name)
         # A sensor on the payload body keeps MuJoCo's static-body fusion from merging it into
@@ -302,7 +323,7 @@ def build_robot(
         sensor.objname = body.name
 
     joint_names = [j.name for j in spec.joints if j.type == mujoco.mjtJoint.mjJNT_HINGE]
-    effort = []
+    effort, kp = [], []
     for joint in spec.joints:
         if joint.type != mujoco.mjtJoint.mjJNT_HINGE:
             continue
@@ -312,6 +333,7 @@ def build_robot(
             raise BenchError(f"robot.servos: no pattern matches joint '{joint.name}'")
         limit = _effort_limit(tree, joint.name)
         effort.append(limit)
+        kp.append(float(match["kp"]))
         act = spec.add_actuator(name=joint.name, target=joint.name)
         act.trntype = mujoco.mjtTrn.mjTRN_JOINT
         act.set_to_position(kp=float(match["kp"]), kv=float(match["kv"]))
@@ -332,6 +354,8 @@ def build_robot(
         raise BenchError(f"robot.initial_posture: unknown joints {unknown}")
     model = spec.compile()
     qpos0 = _standing_configuration(model, joint_names, initial_posture, sites, soles, base_yaw)
+    load = load_torque(model, qpos0, joint_names, [sites[r] for r in soles], payload, payload_mass)
+    sag = {j: min(t, lim) / k for j, t, lim, k in zip(joint_names, load, effort, kp)}
     return Robot(
         name=name or urdf_path.parent.name,
         model=model,
@@ -344,7 +368,125 @@ def build_robot(
         payload_mass=payload_mass,
         limbs={k: list(v) for k, v in (limbs or {}).items()},
         changes=changes,
+        static_sag=sag,
     )
+
+
+def _apply_joint_limits(spec: mujoco.MjSpec, which: str,
+                        hardware: Mapping[str, Sequence[float]] | None) -> list[str]:
+    """Set the hinge ranges to the robot's firmware ones (``hardware``) or keep the URDF's
+    (``urdf``); one line per range changed."""
+    if which == "urdf":
+        return []
+    if which != "hardware":
+        raise BenchError(f"robot.joint_limits: expected 'hardware' or 'urdf', got {which!r}")
+    joints = {j.name: j for j in spec.joints if j.type == mujoco.mjtJoint.mjJNT_HINGE}
+    unknown = sorted(set(hardware or {}) - set(joints))
+    if unknown:
+        raise BenchError(f"robot.hardware_limits: unknown joints {unknown}")
+    changes = []
+    for name, bounds in (hardware or {}).items():
+        if len(bounds) != 2 or not bounds[0] < bounds[1]:
+            raise BenchError(f"robot.hardware_limits.{name}: expected [min, max] in degrees with min < max, got {list(bounds)}")
+        old = np.degrees(joints[name].range)
+        joints[name].range = np.radians(np.asarray(bounds, dtype=float))
+        if not np.allclose(old, bounds, atol=0.05):
+            changes.append(f"{name}: range [{old[0]:.1f}, {old[1]:.1f}] deg (URDF) -> "
+                           f"[{bounds[0]:g}, {bounds[1]:g}] deg (hardware)")
+    return changes
+
+
+def _payload_anchor(spec: mujoco.MjSpec, bodies: Mapping[str, Any], frames: Mapping[str, str],
+                    point: str) -> tuple[Any, list[float]]:
+    """The body a payload point is fixed to and its position in that body (m)."""
+    kind, _, name = point.partition(":")
+    if kind == "site" and name in frames:
+        return bodies[frames[name]], [0.0, 0.0, 0.0]
+    if kind == "joint":
+        joint = next((j for j in spec.joints if j.name == name), None)
+        if joint is not None:
+            child = joint.parent  # the body the joint moves; its frame origin is the anchor here
+            if np.any(joint.pos != 0):
+                raise BenchError(f"robot.payload_at: joint '{name}' is not at its body's origin")
+            return child.parent, list(child.pos)
+    raise BenchError(f"robot.payload_at: '{point}' is neither site:ROLE (one of {sorted(frames)}) nor joint:NAME")
+
+
+def load_torque(model: mujoco.MjModel, qpos: np.ndarray, joints: Sequence[str], sole_sites: Sequence[str],
+                payload_bodies: Sequence[str], payload_mass: float) -> np.ndarray:
+    """The largest static gravity torque (N·m) each joint can carry, from the model.
+
+    What a joint carries: for the upper body, its distal subtree (the box included where it
+    hangs); for a joint of a leg, the leg above it plus the robot's upper body (root, torso,
+    arms, head) shared by the soles it stands on. Each carried body counts at its farthest from
+    the joint's axis: the parts rigid with the axis at their own distance from it (invariant),
+    those beyond further joints at that distance plus the stretched length of the chain. The
+    bound is the moment if every carried part were turned horizontal at once, on one side.
+    `qpos` (any configuration) only fixes the rigid distances.
+    """
+    data = mujoco.MjData(model)
+    data.qpos[:] = qpos
+    mujoco.mj_kinematics(model, data)
+    mass = model.body_mass.copy()
+    point = data.xipos.copy()  # each body's centre of mass, world frame
+    payload_ids = [model.body(b).id for b in payload_bodies]
+    mass[payload_ids] = payload_mass / len(payload_ids)
+    point[payload_ids] = data.xpos[payload_ids]
+    parent = model.body_parentid
+    g = float(np.linalg.norm(model.opt.gravity))
+
+    def up(b: int) -> list[int]:
+        """b and its ancestors below the world."""
+        path = []
+        while b > 0:
+            path.append(b)
+            b = parent[b]
+        return path
+
+    def anchors(bodies: Sequence[int]) -> list[np.ndarray]:
+        """The anchors of the hinges of `bodies`, in order."""
+        return [data.xanchor[j] for b in bodies for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b])
+                if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+
+    def farthest(j: int, chain: list[np.ndarray], b: int) -> float:
+        """Largest distance of body b's point from joint j's axis over the chain's motion."""
+        axis, origin = data.xaxis[j], data.xanchor[j]
+        first = chain[0] if chain else point[b]
+        r = first - origin
+        rest = [*chain, point[b]] if chain else []
+        return float(np.linalg.norm(r - (r @ axis) * axis)
+                     + sum(np.linalg.norm(q - p) for p, q in zip(rest[:-1], rest[1:])))
+
+    sole_bodies = [model.site_bodyid[model.site(s).id] for s in sole_sites]
+    top = {b: up(b)[-2] for b in sole_bodies}  # the first body of each leg, below the root
+    out = []
+    for name in joints:
+        j = model.joint(name).id
+        bj = model.jnt_bodyid[j]
+        path_j = up(bj)
+        legs = [s for s in sole_bodies if bj in up(s)]
+        torque = 0.0
+        for b in range(1, model.nbody):
+            if mass[b] <= 0:
+                continue
+            path_b = up(b)
+            if not legs:  # upper body: the subtree beyond the joint
+                if bj not in path_b:
+                    continue
+                chain = anchors(path_b[:path_b.index(bj)][::-1])  # joints beyond j, outwards
+                share = 1.0
+            else:  # a leg: its part above the joint, and the upper body shared by the soles
+                if bj in path_b or (b not in path_j and any(top[s] in path_b for s in sole_bodies)):
+                    continue  # below the joint, or in another leg (it stands on its own sole)
+                if b in path_j[:-1]:  # the leg above the joint (not the root): the joints between, upwards
+                    chain = anchors(path_j[1:path_j.index(b)])
+                    share = 1.0
+                else:  # the upper body: up the leg to the root, then out to the body
+                    chain = anchors(path_j[1:]) + anchors(path_b[:-1][::-1])
+                    share = 1.0 / len(sole_bodies)
+            torque += share * mass[b] * g * farthest(j, chain, b)
+        out.append(torque)
+    return np.array(out)
 
 
 def _effort_limit(urdf: ET.Element, joint: str) -> float:

@@ -8,7 +8,11 @@ _target_: bench.controller.controller.HQPController
 stack: (l_foot + r_foot + head + waist) / (l_hand + r_hand + com) / posture
 dt: 0.01                 # s, control period (100 Hz, as the lab's QP loop)
 velocity_limit: 3.0      # rad/s; the URDF's 100 rad/s is a placeholder
-position_margin: 0.05    # rad kept from the joint ranges: the physical stops stay outside the QP limits
+velocity_limits:         # per-joint exceptions (regex -> rad/s); 0 holds a joint at its initial angle
+  '._wrist_.*': 0.0      # the wrists orient the hands and are too weak for whole-body motion (docs/findings.md)
+position_margin: 0.05    # rad kept from the joint ranges (room for the servos' dynamic tracking error) ...
+sag_margin: true         # ... plus each joint's static servo sag under the load it can carry (the robot's
+                         # static_sag: largest gravity torque over kp): a loaded joint stays off its stop
 limit_gain: 0.5          # mink ConfigurationLimit gain (fraction of the distance to a limit per step)
 damping: 1.0e-06         # Tikhonov term of every QP (rad^2)
 # A level the QP backend (solver=) fails is re-solved by `fallback` (DAQP, as solver=daqp); null:

@@ -9,7 +9,59 @@ armature: 0.02               # kg m^2, reflected rotor inertia on every joint
 sole_thickness: 0.01         # m
 friction: [1.0, 0.005, 0.0001]
 base_yaw: 3.141592653589793  # rad: the root link's x axis points backward in the URDF
-payload_mass: 1.0            # kg, the box of the paper, 0.5 kg on each palm from the grasp on
+payload_mass: 1.0            # kg, the box of the paper, half at each point of payload_at from the grasp on
+# Where the box's weight acts: at the distal end of each forearm (the wrist-pitch joint's anchor,
+# on the forearm). A person holds a 1 kg box by its sides with both hands and its weight goes
+# through the wrists, which carry it easily. An iCub cannot: its wrists' effort limits are
+# 0.45-0.65 N·m (URDF), and half the box on a palm (0.0645 m beyond the wrist axes) already needs
+# 0.32 N·m on top of the hand's own 0.15 N·m. An iCub holds such a box between its forearms, the
+# hands closed around it, so that the elbows and shoulders (20-84 N·m) carry it; the wrists carry
+# their hands only. [site:l_hand, site:r_hand] puts it on the palms (the first version's model).
+payload_at: [joint:l_wrist_pitch, joint:r_wrist_pitch]
+# The robot's joint ranges. hardware: iCubNancy01's firmware ranges below (the physical stops of
+# the simulation, and what the controller keeps inside); urdf: the URDF's ranges.
+joint_limits: hardware
+# deg, [hardwareJntPosMin, hardwareJntPosMax] of robotology/robots-configuration, iCubNancy01/
+# hardware/mechanicals/: torso-eb5-j0_2-mec.xml, {left,right}_arm-eb{1,3}-j0_3-mec.xml and
+# -eb{2,4}-j4_15-mec.xml, {left,right}_leg-eb{6,8}-j0_3-mec.xml and -eb{7,9}-j4_5-mec.xml; the
+# neck from head-cfw2_can0-mec.xml (jntPosMin/Max). Same sign conventions as the URDF (checked on
+# iCubGenova11, whose URDF and firmware ranges agree within calibration). Where the URDF differs
+# (the robot's `changes` list each one): torso pitch 84 -> 70 deg, the hip roll (the URDF's
+# [-119, 17] is its mirror image: + abducts in the URDF, and the firmware, like every newer iCub
+# URDF, allows abduction), the knee's and ankle's reach, the elbow's 15 deg stop, the wrists, the neck.
+hardware_limits:
+  torso_yaw: [-50, 50]
+  torso_roll: [-30, 30]
+  torso_pitch: [-20, 70]
+  l_shoulder_pitch: [-95.5, 10]
+  l_shoulder_roll: [0, 160.8]
+  l_shoulder_yaw: [-37, 80]
+  l_elbow: [15, 106]
+  l_wrist_prosup: [-90, 90]
+  l_wrist_pitch: [-90, 0]
+  l_wrist_yaw: [-15, 35]
+  r_shoulder_pitch: [-95.5, 10]
+  r_shoulder_roll: [0, 160.8]
+  r_shoulder_yaw: [-37, 80]
+  r_elbow: [15, 106]
+  r_wrist_prosup: [-90, 90]
+  r_wrist_pitch: [-90, 0]
+  r_wrist_yaw: [-15, 35]
+  l_hip_pitch: [-30, 85]
+  l_hip_roll: [0, 80]
+  l_hip_yaw: [-70, 70]
+  l_knee: [-90, 0]
+  l_ankle_pitch: [-30, 30]
+  l_ankle_roll: [-20, 20]
+  r_hip_pitch: [-30, 85]
+  r_hip_roll: [0, 80]
+  r_hip_yaw: [-70, 70]
+  r_knee: [-90, 0]
+  r_ankle_pitch: [-30, 30]
+  r_ankle_roll: [-20, 20]
+  neck_pitch: [-30, 17]
+  neck_roll: [-20, 20]
+  neck_yaw: [-45, 45]
 frames:                      # role -> URDF link
   l_sole: l_sole
   r_sole: r_sole
@@ -30,23 +82,38 @@ servos:                      # first match wins; kp N·m/rad, kv N·m·s/rad (a 
   - {pattern: 'neck_.*', kp: 50.0, kv: 1.0}
   - {pattern: '._wrist_.*', kp: 30.0, kv: 0.5}
   - {pattern: '._(shoulder|elbow).*', kp: 150.0, kv: 2.0}
-# rad; knees bent with flat soles (hip + knee + ankle = 0), hands in front of the hips. A knee at
-# -0.7 rad leaves the hips ~3 cm below their stretched-leg height (-0.5 rad: ~1.3 cm), so a waist
-# reference that rises a little above its start (the 5-basis ProMP fit of the standing phase
-# does) does not drive the legs into the stretched-knee singularity and their joint stops.
+# rad. The start corresponds to the demonstrations' first frame (Eq. 10 maps displacements from
+# the two starts onto each other): standing, arms hanging along the body, soles flat.
+# - Legs: knee -0.7 rad, hip pitch 0.35, ankle pitch about -0.35 (hip + knee + ankle = 0: soles flat).
+#   A knee at -0.7 rad leaves the hips ~3 cm below their stretched-leg height (-0.5 rad: ~1.3 cm),
+#   so a waist reference that rises a little above its start (the 5-basis ProMP fit of the
+#   standing phase does) does not drive the legs into the stretched-knee singularity and stops.
+# - Hip roll 0.1 rad (abducted 5.7 deg); the ankles (pitch -0.3484, roll -0.0939) put the soles
+#   flat again (to 1e-4 rad; the hip-roll axis is pitched with the hip, so -0.1 would not): the firmware's
+#   hip-roll range starts at 0 (legs parallel) and the controller keeps 0.05 + 0.043 (sag) =
+#   0.093 rad from it. iCubNancy01's own start-up posture abducts the hips 5 deg
+#   (calibrators/left_leg-calib.xml, startupPosition).
+# - Arms hanging: shoulder pitch 0 (the upper arm vertical), shoulder roll 0.1 and elbow 0.35
+#   (20 deg), each just inside the controller's limit above its lower stop (roll: 0 + 0.05 + 0.030
+#   sag = 0.080 rad; elbow: 15 deg = 0.262 + 0.05 + 0.011 = 0.323 rad); wrist pitch -0.1 (its
+#   firmware range ends at 0, the controller keeps 0.055 from it). Everything else at 0.
 initial_posture:
   l_hip_pitch: 0.35
   r_hip_pitch: 0.35
+  l_hip_roll: 0.1
+  r_hip_roll: 0.1
   l_knee: -0.7
   r_knee: -0.7
-  l_ankle_pitch: -0.35
-  r_ankle_pitch: -0.35
-  l_shoulder_pitch: -0.1
-  r_shoulder_pitch: -0.1
-  l_shoulder_roll: 0.25
-  r_shoulder_roll: 0.25
-  l_elbow: 0.5
-  r_elbow: 0.5
+  l_ankle_pitch: -0.3484
+  r_ankle_pitch: -0.3484
+  l_ankle_roll: -0.0939
+  r_ankle_roll: -0.0939
+  l_shoulder_roll: 0.1
+  r_shoulder_roll: 0.1
+  l_elbow: 0.35
+  r_elbow: 0.35
+  l_wrist_pitch: -0.1
+  r_wrist_pitch: -0.1
 limbs:                       # for retargeting (Eq. 10): a limb's length is the summed distance along
   waist_height: [joint:r_hip_pitch, floor]  # hip-joint height: Xsens puts the Pelvis origin at the hips
   leg: [joint:r_hip_pitch, joint:r_knee, joint:r_ankle_pitch, floor]  # 'floor' = straight down to z = 0

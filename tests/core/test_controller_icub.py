@@ -61,8 +61,8 @@ def test_level_two_never_degrades_level_one(mid_squat, name):
 
 
 def test_hqp_and_weighted_run_the_same_roll_out():
-    strict = build(load_config(["init=r1"]))[0]
-    soft = build(load_config(["init=r1", "controller=weighted"]))[0]
+    strict = build(load_config(["init=s1"]))[0]
+    soft = build(load_config(["init=s1", "controller=weighted"]))[0]
     a, b = strict.simulate(strict.x0), soft.simulate(soft.x0)
     assert a.record.failure is None and b.record.failure is None
     assert np.isfinite(a.evaluation.f) and np.isfinite(b.evaluation.f)
@@ -77,6 +77,8 @@ def test_level_rows_are_each_tasks_mink_residual(problem_r1):
     ctl = controller_at(problem_r1, 60)
     levels = [(A.copy(), b.copy()) for A, b in ctl.level_rows()]
     reference = mink_levels(ctl)
+    for A_ref, _ in reference:  # the held joints' columns (speed bound 0) are zeroed on top
+        A_ref[:, ctl._held] = 0.0
     assert len(levels) == len(reference) == len(ctl.levels)
     for (A, b), (A_ref, b_ref) in zip(levels, reference):
         np.testing.assert_allclose(A, A_ref, rtol=1e-15, atol=0)
@@ -143,17 +145,39 @@ def test_compiled_integration_is_minks(problem_r1):
 
 
 def test_a_fragile_backend_finishes_the_roll_out_through_the_fallback():
-    """quadprog fails on degenerate lower levels of r1 (from its second control step on):
-    with the controller's default fallback (DAQP) the roll-out finishes, says how many levels
-    fell back, and lands near daqp's F; without a fallback it ends at a controller failure."""
+    """clarabel fails on degenerate lower levels of r1 (at its second control step): with the
+    controller's default fallback (DAQP) the roll-out finishes, says how many levels fell
+    back, and lands near daqp's F; without a fallback it ends at a controller failure."""
     outcomes = {}
-    for name, extra in (("daqp", []), ("quadprog", ["solver=quadprog"]),
-                        ("bare", ["solver=quadprog", "controller.fallback=null"])):
+    for name, extra in (("daqp", []), ("clarabel", ["solver=clarabel"]),
+                        ("bare", ["solver=clarabel", "controller.fallback=null"])):
         problem = build(load_config(["init=r1", *extra]))[0]
         outcomes[name] = problem.simulate(problem.x0)
-    fell_back = outcomes["quadprog"].record.info.get("qp_fallbacks", 0)
-    assert outcomes["quadprog"].record.failure is None and fell_back > 0
-    assert outcomes["quadprog"].evaluation.info["qp_fallbacks"] == fell_back
+    fell_back = outcomes["clarabel"].record.info.get("qp_fallbacks", 0)
+    assert outcomes["clarabel"].record.failure is None and fell_back > 0
+    assert outcomes["clarabel"].evaluation.info["qp_fallbacks"] == fell_back
     assert "qp_fallbacks" not in outcomes["daqp"].record.info
-    assert abs(outcomes["quadprog"].evaluation.f - outcomes["daqp"].evaluation.f) < 0.01 * outcomes["daqp"].evaluation.f
+    assert abs(outcomes["clarabel"].evaluation.f - outcomes["daqp"].evaluation.f) < 0.01 * outcomes["daqp"].evaluation.f
     assert "controller failed" in outcomes["bare"].record.failure
+
+
+def test_limits_keep_each_joint_its_servo_sag_from_the_stops(problem_r1):
+    """The controller's joint limits: the physical range less position_margin and the joint's
+    static sag under load (sag_margin); without it, position_margin alone."""
+    ctl, robot = problem_r1.rollout.controller, problem_r1.robot
+    joints = list(robot.joints)
+    for joint, sag in robot.static_sag.items():
+        lo, hi = robot.model.jnt_range[robot.model.joint(joint).id]
+        i = joints.index(joint)
+        assert ctl._q_low[i] == pytest.approx(lo + ctl.position_margin + sag, abs=1e-12)
+        assert ctl._q_high[i] == pytest.approx(hi - ctl.position_margin - sag, abs=1e-12)
+    plain = build(load_config(["init=r1", "controller.sag_margin=false"]))[0].rollout.controller
+    torso = joints.index("torso_pitch")
+    assert plain._q_high[torso] == pytest.approx(np.radians(70.0) - plain.position_margin)
+
+
+def test_a_start_outside_the_controllers_limits_is_refused():
+    from bench.errors import BenchError
+
+    with pytest.raises(BenchError, match=r"robot.initial_posture.l_elbow: .* outside the controller's joint limits"):
+        build(load_config(["init=r1", "robot.initial_posture.l_elbow=0.27"]))

@@ -14,8 +14,8 @@ def _run(overrides, budget, seed=0):
     return run_optimizer(instantiate(cfg.optimizer), problem, seed=seed, budget=budget)
 
 
-def test_cobyla_lowers_F_on_rall():
-    result = _run(["init=rall", "optimizer=cobyla"], budget=12)
+def test_cobyla_lowers_F_on_a_feasible_start():
+    result = _run(["init=r1", "optimizer=cobyla"], budget=12)
     assert result.feasible_initial and result.feasible_best
     assert result.F_best < result.F_initial
     assert 0 < result.improvement < 1
@@ -27,7 +27,7 @@ def test_cobyla_lowers_F_on_rall():
 def test_ccmaes_refuses_an_infeasible_start():
     """A grasp region out of reach (palms below 5 cm) makes every start infeasible: CCMA-ES
     stops at once (the paper's "//"); x0's roll-out is the only one."""
-    result = _run(["init=r1", "optimizer=ccmaes", "task.grasp_region.z_max=0.05"], budget=20)
+    result = _run(["init=s1", "optimizer=ccmaes", "task.grasp_region.z_max=0.05"], budget=20)
     assert not result.feasible_initial
     assert result.status == "infeasible_start"
     assert result.n_evaluations == 1 and not result.feasible_best and result.improvement is None

@@ -3,6 +3,8 @@ issue users read from perf.json. Timings themselves are not tested (a benchmark,
 
 import json
 
+import pytest
+
 from bench import perf
 
 FIELDS = ("rollout_wall_s", "physics_floor_s", "ratio", "overhead_us_per_control_step", "breakdown_s", "solvers",
@@ -19,11 +21,13 @@ def test_perf_json_has_every_field(tmp_path, monkeypatch):
     assert data["ratio"] == data["rollout_wall_s"] / data["physics_floor_s"] and data["ratio"] > 1
     assert set(data["breakdown_s"]) == {"physics", "kinematics_and_jacobians", "qp", "bookkeeping"}
     assert set(perf.SOLVERS) <= set(data["solvers"]) and data["solvers"]["daqp"]["max_deviation"] == 0.0
-    assert data["solvers"]["daqp_qpsolvers"]["max_deviation"] == 0.0  # the direct call is qpsolvers' call
+    # the direct call is qpsolvers' call, but for the held joints' bounds (lo = hi = 0), one
+    # ranged row there and two one-sided rows through qpsolvers: the same to DAQP's tolerance
+    assert data["solvers"]["daqp_qpsolvers"]["max_deviation"] <= 1e-9
     rollouts = data["solver_rollouts"]
     assert set(rollouts) == set(perf.SOLVERS)
     assert rollouts["daqp"]["failure"] is None and rollouts["daqp"]["F"] == data["F"]  # the same roll-out
-    assert rollouts["daqp_qpsolvers"]["F"] == data["F"]
+    assert rollouts["daqp_qpsolvers"]["F"] == pytest.approx(data["F"], rel=1e-6)  # see max_deviation
     assert data["physics_steps"] == 10 * data["control_steps"]
     assert 0 < data["far_points"]["simulated_fraction"] <= 1
     assert data["full_table2_rollouts"] == 12 * 2000 + 12 * 500 + 12 * 30 * 500

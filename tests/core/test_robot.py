@@ -2,6 +2,7 @@
 
 import mujoco
 import numpy as np
+import pytest
 
 
 def test_model_facts(robot):
@@ -29,8 +30,8 @@ def test_soles_flat_on_the_floor_facing_forward(robot):
         np.testing.assert_allclose(np.abs(d.site(robot.sites[role]).xmat.reshape(3, 3)[2, 2]), 1.0, atol=1e-4)  # sole plane horizontal (URDF angles are rounded to 1e-5)
     mid = (d.site(robot.sites["l_sole"]).xpos + d.site(robot.sites["r_sole"]).xpos) / 2
     np.testing.assert_allclose(mid[:2], 0, atol=1e-9)
-    # the palms are in front of the robot: it faces +X
-    assert d.site(robot.sites["r_hand"]).xpos[0] > 0.1
+    # the arms hang beside the body, the palms in front of the hips: it faces +X
+    assert d.site(robot.sites["r_hand"]).xpos[0] > d.joint("r_hip_pitch").xanchor[0] + 0.05
 
 
 def test_stands_five_seconds_holding_its_pose(robot):
@@ -46,3 +47,43 @@ def test_stands_five_seconds_holding_its_pose(robot):
     assert abs(d.xpos[root, 2] - z0) < 0.005, "root sank more than 5 mm"
     assert tilt < 1.0
     assert np.abs(d.qpos[robot.qpos_adr] - robot.qpos0[robot.qpos_adr])[:15].max() < 0.05  # legs and torso held
+
+
+def test_hardware_joint_ranges_replace_the_urdfs(robot):
+    """joint_limits: hardware (the default) puts iCubNancy01's firmware ranges on the physics'
+    stops; urdf keeps the URDF's. Each changed range is listed."""
+    from bench.config import load_config
+    from hydra.utils import instantiate
+
+    cfg = load_config()
+    m = robot.model
+    for joint, (lo, hi) in cfg.robot.hardware_limits.items():
+        np.testing.assert_allclose(np.degrees(m.jnt_range[m.joint(joint).id]), [lo, hi], atol=1e-9)
+    assert any(c.startswith("torso_pitch: range [-22.0, 84.0] deg (URDF) -> [-20, 70]") for c in robot.changes)
+    urdf = instantiate(load_config(["robot.joint_limits=urdf"]).robot, _convert_="all")
+    np.testing.assert_allclose(np.degrees(urdf.model.jnt_range[urdf.model.joint("torso_pitch").id]), [-22, 84], atol=0.01)
+    assert not any("(hardware)" in c for c in urdf.changes)
+
+
+def test_static_sag_is_the_load_a_joint_carries_over_its_kp(robot):
+    """The torso carries the upper body and the box: more than a 0.05 rad margin holds at kp 400
+    (20 N·m); the wrists carry their hands only; a saturating servo bounds every sag."""
+    sag = robot.static_sag
+    kp = {"torso_pitch": 400.0, "l_wrist_pitch": 30.0, "r_knee": 600.0}
+    assert sag["torso_pitch"] * kp["torso_pitch"] > 20.0
+    assert sag["l_wrist_pitch"] * kp["l_wrist_pitch"] < 0.65 / 2  # the hand's own weight, well below its limit
+    lim = dict(zip(robot.joints, robot.effort_limit))
+    for joint, value in sag.items():
+        assert 0 < value
+    assert sag["r_knee"] == pytest.approx(lim["r_knee"] / kp["r_knee"])  # capped at the effort limit
+
+
+def test_box_hangs_on_the_forearms(robot):
+    m = robot.model
+    for body, forearm in zip(robot.payload_bodies, ("l_forearm", "r_forearm")):
+        assert m.body(m.body_parentid[m.body(body).id]).name == forearm
+        d = mujoco.MjData(m)
+        d.qpos[:] = robot.qpos0
+        mujoco.mj_kinematics(m, d)
+        wrist = "l_wrist_pitch" if forearm.startswith("l") else "r_wrist_pitch"
+        np.testing.assert_allclose(d.xpos[m.body(body).id], d.joint(wrist).xanchor, atol=1e-9)

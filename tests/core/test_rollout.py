@@ -1,5 +1,6 @@
 """One roll-out on the real stack: determinism, the box, and the margins' signs."""
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -137,3 +138,44 @@ def test_diverging_physics_is_a_failure_not_a_restart(tmp_path, monkeypatch):
     outcome = problem.simulate(problem.x0)
     assert outcome.record.failure is not None and "physics diverged" in outcome.record.failure
     assert outcome.margins["standing_height"] > 0
+
+
+def test_a_stops_torque_is_charged_with_its_sign(problem_r1):
+    """MuJoCo's jointlimitfrc sensor is unsigned. With the left elbow driven into its lower stop
+    and the right elbow into its upper one, the sensor reads + on both, MuJoCo's signed
+    constraint force reads + and −, and the roll-out's stop torque carries that sign."""
+    ro = problem_r1.rollout
+    m, d = ro.model, ro.data
+    robot = problem_r1.robot
+    mujoco.mj_resetData(m, d)
+    d.qpos[:] = robot.qpos0
+    ctrl = robot.qpos0[robot.qpos_adr].copy()
+    joints = list(robot.joints)
+    left, right = joints.index("l_elbow"), joints.index("r_elbow")
+    lo = m.jnt_range[m.joint("l_elbow").id][0]
+    hi = m.jnt_range[m.joint("r_elbow").id][1]
+    ctrl[left], ctrl[right] = lo - 0.2, hi + 0.2  # the servos push 0.2 rad past the stops
+    d.qpos[robot.qpos_adr[left]], d.qpos[robot.qpos_adr[right]] = lo, hi
+    d.ctrl[:] = ctrl
+    for _ in range(300):
+        mujoco.mj_step(m, d)
+    sensor = d.sensordata[ro.limit_sensor_adr]
+    assert sensor[left] > 1.0 and sensor[right] > 1.0  # unsigned: both positive
+    dofs = robot.dof_adr
+    assert d.qfrc_constraint[dofs[left]] == pytest.approx(sensor[left], rel=1e-6)
+    assert d.qfrc_constraint[dofs[right]] == pytest.approx(-sensor[right], rel=1e-6)
+    q = d.qpos[robot.qpos_adr]
+    sign = ro._stop_sign(np.vstack([q, q]))[0]
+    assert sign[left] == 1.0 and sign[right] == -1.0
+    # the motor pushes into the stop, the stop pushes back: their signed sum is what the joint
+    # bears on top of gravity, far below either alone
+    motor = d.actuator_force[[m.actuator(j).id for j in ("l_elbow", "r_elbow")]]
+    net = motor + sign[[left, right]] * sensor[[left, right]]
+    assert np.all(np.abs(net) < 0.2 * np.abs(motor))
+
+
+def test_held_joints_never_move_in_the_controller(problem_r1, start):
+    """controller.velocity_limits holds the wrists (speed 0): their references stay where they began."""
+    joints = list(problem_r1.robot.joints)
+    wrists = [joints.index(j) for j in joints if "wrist" in j]
+    np.testing.assert_array_equal(start.record.ctrl[:, wrists], start.record.ctrl[:1, wrists].repeat(len(start.record.ctrl), 0))

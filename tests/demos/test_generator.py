@@ -12,8 +12,13 @@ CFG = generator.load_config()
 BODY = generator.build_body(CFG)
 SQUATS, STOOPS = list(CFG.lifts.squat.names), list(CFG.lifts.stoop.names)
 NAMES = SQUATS + STOOPS
-HANDLE = np.array([CFG.box.handle_forward, CFG.box.handle_height])  # (x, z), m
-TOLERANCE = 0.01  # m, "hands within 1 cm of the handle"
+TOLERANCE = 1e-4  # m: the bottom posture is solved onto the hand target (nested root finds)
+
+
+@pytest.fixture(scope="module")
+def target() -> np.ndarray:
+    """The wrist's target at the grasp (x, z), m: the robot's grasp target in the human's frame."""
+    return generator.hand_target(CFG, BODY)
 
 
 @pytest.fixture(scope="module")
@@ -54,13 +59,6 @@ def knee_flexion_deg(rec: Recording) -> np.ndarray:
     return 180.0 - np.degrees(np.arccos(np.clip(cos, -1, 1)))
 
 
-def grip(rec: Recording, side: str) -> np.ndarray:
-    """Where the handle sits in the hand: along the forearm beyond the wrist (RightHand)."""
-    wrist = rec.segment(f"{side}Hand")
-    forearm = wrist - rec.segment(f"{side}ForeArm")
-    return wrist + BODY.grip * forearm / np.linalg.norm(forearm, axis=1, keepdims=True)
-
-
 def pelvis_drop(rec: Recording) -> float:
     z = rec.segment("Pelvis")[:, 2]
     return float(z[0] - z.min())
@@ -87,9 +85,9 @@ def test_squat_bends_knees_deeply_with_a_straight_back(
     demos: dict[str, Recording], name: str
 ) -> None:
     rec = demos[name]
-    assert 0.40 <= pelvis_drop(rec) <= 0.48
+    assert 0.20 <= pelvis_drop(rec) <= 0.45  # as deep as reaching the box takes
     assert 0.0 <= trunk_flexion_deg(rec).max() <= 30.0
-    assert knee_flexion_deg(rec).max() > 100.0
+    assert knee_flexion_deg(rec).max() > 80.0
 
 
 @pytest.mark.parametrize("name", STOOPS)
@@ -97,22 +95,55 @@ def test_stoop_bends_the_back_with_knees_nearly_straight(
     demos: dict[str, Recording], name: str
 ) -> None:
     rec = demos[name]
-    assert 0.08 <= pelvis_drop(rec) <= 0.15
-    assert 70.0 <= trunk_flexion_deg(rec).max() <= 90.0
-    assert knee_flexion_deg(rec).max() < 50.0  # vs > 100 in the squats
+    assert pelvis_drop(rec) <= 0.05
+    assert 45.0 <= trunk_flexion_deg(rec).max() <= 90.0
+    assert knee_flexion_deg(rec).max() < 25.0  # vs > 80 in the squats (the bottom's is its input, ~15 deg)
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_both_hands_reach_the_handles_at_the_grasp(demos: dict[str, Recording], name: str) -> None:
+def test_the_wrist_reaches_the_robots_target_at_the_bottom(demos: dict[str, Recording], name: str,
+                                                            target: np.ndarray) -> None:
     rec = demos[name]
     k = int(np.argmin(rec.segment("Pelvis")[:, 2]))  # the bottom of the lift
     for side, sign in (("Right", -1.0), ("Left", 1.0)):
-        g = grip(rec, side)
-        assert np.hypot(*(g[k, [0, 2]] - HANDLE)) < TOLERANCE
-        assert g[k, 1] == pytest.approx(sign * BODY.shoulder_half_width, abs=1e-6)
-        assert g[:, 2].min() > HANDLE[1] - TOLERANCE  # never dips below the handles
-    wrist = rec.segment("RightHand")
-    assert np.hypot(*(wrist[k, [0, 2]] - HANDLE)) < BODY.length["hand"]
+        wrist = rec.segment(f"{side}Hand")
+        assert np.hypot(*(wrist[k, [0, 2]] - target)) < TOLERANCE
+        assert wrist[k, 1] == pytest.approx(sign * BODY.shoulder_half_width, abs=1e-6)
+        assert wrist[:, 2].min() > target[1] - 1e-3  # never dips below it
+
+
+def test_hand_target_is_the_inverse_of_eq10(target: np.ndarray) -> None:
+    """Retargeted as bench retargets the hands (Eq. 10: their ratio and both starts), the
+    human's wrist target lands on the robot's grasp target."""
+    from hydra.utils import instantiate
+
+    from bench.config import load_config
+    from bench.pipeline import human_limbs, initial_data, robot_limbs, robot_point
+    from bench.retarget import retarget
+
+    cfg = load_config()
+    rt = cfg.retarget
+    robot = instantiate(cfg.robot, _convert_="all")
+    data = initial_data(robot)
+    demo = generator.simulate(CFG, BODY, generator.make_plans(CFG)[0], target)
+    k = int(np.argmin(demo.segment("Pelvis")[:, 2]))
+    for name in ("hand_x", "hand_z"):
+        spec = rt.trajectories[name]
+        ratio = (robot_limbs(robot, data, {spec.limb: robot.limbs[spec.limb]})[spec.limb]
+                 / human_limbs(demo, {spec.limb: rt.human_limbs[spec.limb]})[spec.limb])
+        axis = {"x": 0, "z": 2}[spec.axis]
+        y = retarget(demo.segment(spec.human)[:, axis], ratio, robot_point(robot.model, data, robot, spec.robot)[axis])
+        assert y[k] == pytest.approx(float(CFG.grasp.robot_target[spec.axis]), abs=1e-9)
+
+
+def test_cli_reads_another_config(tmp_path: Path) -> None:
+    other = tmp_path / "generator.yaml"
+    other.write_text(generator.CONFIG_PATH.read_text().replace("subject_label: winter-1.75m-70kg",
+                                                               "subject_label: someone-else"))
+    generator.main(["--out", str(tmp_path), "--config", str(other)])
+    assert "someone-else" in (tmp_path / "r1.mvnx").read_text()
+    with pytest.raises(SystemExit):
+        generator.main(["--config", str(tmp_path / "missing.yaml")])
 
 
 @pytest.mark.parametrize("name", NAMES)

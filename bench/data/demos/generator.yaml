@@ -64,8 +64,15 @@ human:
 
 box:
   mass: 1.0               # kg; not part of the written body CoM, neglected in the balance
-  handle_height: 0.30     # handles above the floor
-  handle_forward: 0.40    # handles in front of the ankles; one at each shoulder's Y
+
+grasp:                    # where the hands go: the robot's box, mapped into the human's frame
+  robot_target: {x: 0.20, z: 0.25}   # m, world: the robot's palm point at the grasp, fixed before any
+                                     # result was seen: 0.05 m inside the grasp region of Eqs. 15-16
+                                     # (x > 0.15, z < 0.30) in both X and Z
+  robot_overrides: []     # bench config overrides for the robot whose start and ratio map it (Eq. 10)
+  elbow_flexion: 10.0     # deg, estimate: the arms reach the box nearly straight
+  pelvis_drop_range: [0.0, 0.6]       # m, where the solvers look for the pelvis drop (the legs' reach)
+  trunk_flexion_range: [30.0, 120.0]  # deg, where the stoop's trunk flexion is looked for (beyond a squat's)
 
 posture:
   standing_hip_lowering: 0.005   # estimate: relaxed knees, hip this far below the straight-leg
@@ -86,23 +93,21 @@ timing:                   # nominal phase durations, s (total 4.9 s)
   stand_after: 0.8
 
 variation:                # half-widths of the uniform relative per-demo variation
-  depth: 0.08             # pelvis drop and trunk flexion (keeps the SPEC's ranges)
+  depth: 0.08             # the strategy's fixed input: the squat's trunk flexion, the stoop's knee flexion
   timing: 0.10            # the three still phases
   speed: 0.10             # descent and ascent speed (durations divided by 1 + u)
 
-lifts:                    # nominal bottom postures of the two strategies
-  squat:                  # straight back: knees and hips bend deeply (SPEC: drop 0.40-0.48,
-    names: [r1, r2, r3, r4]   # trunk <= 30 deg)
-    pelvis_drop: 0.44
-    trunk_flexion: 26.0
+lifts:                    # the two strategies: one input fixed (varied per demonstration), the
+                          # other solved so that the wrist reaches the grasp (generator.py)
+  squat:                  # straight back: the trunk flexion is fixed (<= 30 deg), the legs bend
+    names: [r1, r2, r3, r4]   # as far as the reach needs (the pelvis drop is solved)
+    trunk_flexion: 26.0   # deg
     com_x_shift: 0.02     # estimate: CoM moves this far forward while reaching the box
-  stoop:                  # bent back: knees nearly straight, the pelvis stays high (SPEC:
-    names: [s1, s2, s3, s4, s5]   # drop 0.08-0.15, trunk 70-90 deg)
-    pelvis_drop: 0.10
-    trunk_flexion: 80.0
+  stoop:                  # bent back: knees nearly straight (the knee flexion is fixed), hips
+    names: [s1, s2, s3, s4, s5]   # and trunk flex as far as the reach needs (solved)
+    knee_flexion: 15.0    # deg at the bottom (estimate; standing: ~6 deg)
     com_x_shift: 0.02
 
 solver:
   balance_xtol: 1.0e-12   # m, root find of the hip's X (brentq)
   leg_margin: 1.0e-9      # m, keeps the hip strictly inside the legs' reach in the bracket
-  grasp_tolerance: 1.0e-6 # m, largest grip-to-handle distance accepted at the bottom
