@@ -76,6 +76,8 @@ def run(cfg: DictConfig) -> dict:
         None if initial.record.grasp_step is None else float(initial.record.time[initial.record.grasp_step])
     )
     summary["x_initial"] = [float(v) for v in problem.x0]
+    if facts["diagnostics"] is not None:  # the start's physics (bench/diagnostics.py)
+        summary.update(facts["diagnostics"](problem, initial.record))
     summary["retarget_ratios"] = facts["ratios"]
     summary["duration_s"] = facts["duration_s"]
     _write_json(out / "result.json", summary)

@@ -35,9 +35,40 @@ def evaluate_initial(init: str, overrides: list[str]) -> dict:
     row["min_palm_z"] = float(rec.palms[..., 2].min())
     row["min_waist_z"] = float(rec.root_pos[:, 2].min())
     row["max_tilt_deg"] = float(rec.root_tilt.max() * 180 / 3.141592653589793)
+    if facts["diagnostics"] is not None:  # the start's physics (bench/diagnostics.py)
+        diag = facts["diagnostics"](problem, rec)
+        row["stop_torque_share"] = diag["stop_torque_share"]
+        row["joints_at_stop"] = ";".join(f"{j}:{t:g}s" for j, t in diag["joints_at_stop"].items())
+        row["torso_pitch_max_deg"] = diag["torso_pitch_max_deg"]
+        row["knee_flexion_at_grasp_deg"] = diag["knee_flexion_at_grasp_deg"]
+        row["waist_drop_at_grasp"], row["palm_drop_at_grasp"] = diag["waist_drop_at_grasp"], diag["palm_drop_at_grasp"]
+        row["palm_z_below_threshold"] = diag["palm_z_below_threshold"]
+        row.update({f"F_{group}": f for group, f in diag["F_by_group"].items()})
     row["failure"] = rec.failure or ""
+    row["stopped"] = rec.stopped or ""
     row["wall_s"] = time.perf_counter() - t0
     return row
+
+
+MARGINS = ("g_standing_height", "g_standing_tilt", "g_grasp", "g_return")
+
+
+def markdown(df: pd.DataFrame) -> str:
+    """initial_sets.md: feasibility and margins (m, rad; <= 0 holds), then how each start
+    reaches the box (degrees, metres) and where its effort goes (F by joint group, % of F)."""
+    first = [c for c in ("init", "F_initial", "feasible_initial", *MARGINS, "grasp_time_s", "min_palm_z",
+                         "min_waist_z", "max_tilt_deg", "failure", "stopped") if c in df]
+    parts = ["## Feasibility and margins\n", df[first].to_markdown(index=False, floatfmt=".3f"), ""]
+    physics = [c for c in ("init", "torso_pitch_max_deg", "knee_flexion_at_grasp_deg", "waist_drop_at_grasp",
+                           "palm_drop_at_grasp",
+                           "palm_z_below_threshold", "stop_torque_share", "joints_at_stop") if c in df]
+    if len(physics) > 1:
+        groups = df[[c for c in df if c.startswith("F_") and c != "F_initial"]]
+        share = (100 * groups.div(df["F_initial"], axis=0)).round(1)
+        share.columns = [f"{c[2:]} %" for c in groups]
+        parts += ["## How each start reaches the box, and where its effort goes\n",
+                  pd.concat([df[physics], share], axis=1).to_markdown(index=False, floatfmt=".3f"), ""]
+    return "\n".join(parts)
 
 
 def main(argv: list[str]) -> int:
@@ -60,8 +91,10 @@ def main(argv: list[str]) -> int:
     out.mkdir(parents=True, exist_ok=True)
     df = pd.DataFrame(rows)
     df.to_csv(out / "initial_sets.csv", index=False)
-    (out / "initial_sets.md").write_text(df.drop(columns=["wall_s"]).to_markdown(index=False, floatfmt=".3f") + "\n")
-    print(df.drop(columns=["wall_s", "failure"]).to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+    (out / "initial_sets.md").write_text(markdown(df))
+    shown = [c for c in ("init", "F_initial", "feasible_initial", *MARGINS, "torso_pitch_max_deg",
+                         "knee_flexion_at_grasp_deg", "waist_drop_at_grasp", "palm_drop_at_grasp", "stop_torque_share") if c in df]
+    print(df[shown].to_string(index=False, float_format=lambda v: f"{v:.3f}"))
     print(f"wrote {out / 'initial_sets.csv'} and {out / 'initial_sets.md'}")
     return 0
 

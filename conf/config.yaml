@@ -39,6 +39,23 @@ task:                      # the lift (Sec. IV-A)
     tilt: 1.0              # rad, root tilt past max_tilt: ~0.15 s after passing 30 deg, a fall under way
     root_height: 0.15      # m, root below min_root_height
 
+diagnostics:               # what a start's physics did (bench/diagnostics.py): result.json, make initial
+  _target_: bench.diagnostics.Diagnostics
+  joint_groups:            # F_by_group: group -> joint-name regex
+    hips: '._hip_.*'
+    torso: 'torso_.*'
+    shoulders: '._shoulder_.*'
+    elbows: '._elbow'
+    wrists: '._wrist_.*'
+    neck: 'neck_.*'
+    knees: '._knee'
+    ankles: '._ankle_.*'
+  stop_distance: 0.02      # rad from a physical stop that counts as resting on it ...
+  stop_time_s: 0.1         # ... for longer than this (joints_at_stop)
+  torso_pitch: torso_pitch
+  knees: [l_knee, r_knee]
+  knee_flexion_sign: -1.0  # iCub's knees flex negative (range [-90, 0] deg)
+
 hydra:
   job:
     chdir: false

@@ -201,6 +201,8 @@ def _run(task: RunTask, staging: Path, log: logging.Logger) -> dict:
         "duration_s": facts["duration_s"],
         "retarget_ratios": facts["ratios"],
     })
+    if facts["diagnostics"] is not None:  # the start's physics (bench/diagnostics.py)
+        summary.update(facts["diagnostics"](problem, initial.record))
     write_json(staging / RESULT, summary)
     result.history_frame().to_csv(staging / "history.csv", index=False)
     trajectory_frame(problem, initial).to_csv(staging / "trajectory.csv.gz", index=False, float_format=TRAJECTORY_FORMAT)

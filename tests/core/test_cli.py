@@ -25,6 +25,13 @@ def test_optimizer_none_writes_the_contract(tmp_path):
     assert isinstance(result["feasible_initial"], bool)
     assert set(result["constraints_initial"]) == {"standing_height", "standing_tilt", "grasp", "return"}
     assert result["n_evaluations"] == 1
+    # the start's physics: stops, effort by joint group, how it reaches the box
+    assert 0 <= result["stop_torque_share"] <= 1 and isinstance(result["joints_at_stop"], dict)
+    assert set(result["F_by_group"]) == {"hips", "torso", "shoulders", "elbows", "wrists", "neck", "knees", "ankles"}
+    assert sum(result["F_by_group"].values()) == pytest.approx(result["F_initial"], rel=1e-9)
+    for key in ("torso_pitch_max_deg", "palm_z_min", "palm_z_below_threshold", "knee_flexion_at_grasp_deg",
+                "waist_drop_at_grasp", "palm_drop_at_grasp"):
+        assert isinstance(result[key], float), key
     traj = pd.read_csv(tmp_path / "trajectory.csv")
     for col in ["t", "waist_z_ref", "waist_z", "com_x_ref", "com_x", "hand_x_ref", "hand_z_ref", "r_hand_x",
                 "r_hand_z", "tau_torso_pitch", "margin_grasp"]:
