@@ -1,90 +1,59 @@
-"""`python -m bench`: compose the config with Hydra, run one optimizer on one initial set, and
-write `result.json`, `history.csv` and `trajectory.csv` in the run directory.
+"""`python -m bench` (the `bench` command): compose the config with Hydra, run one optimizer on
+one initial set, and write `result.json`, `history.csv` and `trajectory.csv` in the run
+directory (`bench.results`).
 
     python -m bench optimizer=none init=rall
     python -m bench -m optimizer=cobyla,ags init=r1,rall
+    python -m bench --help
 
 Bad input ends with one line on stderr naming the key or file, and exit status 2.
 """
 
 from __future__ import annotations
 
-import json
+import logging
 import sys
 from pathlib import Path
 from typing import Any
 
 import hydra
 import numpy as np
-import pandas as pd
 from hydra.core.hydra_config import HydraConfig
-from hydra.utils import instantiate
 from hydra.errors import InstantiationException
+from hydra.utils import instantiate
 from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
 from bench.config import CONF_DIR
 from bench.errors import BenchError
+from bench.results import best_outcome, trajectory_frame, write_run
+
+__all__ = ["check_choices", "main", "run", "trajectory_frame", "usage"]  # trajectory_frame: bench.results'
 
 
-def trajectory_frame(problem: Any, outcome: Any) -> pd.DataFrame:
-    """The roll-out's time series: references and measured waist Z, CoM X, palms X/Z, joint
-    torques (N·m, mean over the control period ending at t; empty at t = 0) and margins."""
-    rec = outcome.record
-    cols: dict[str, np.ndarray] = {"t": rec.time}
-    cols["waist_z_ref"] = rec.references["waist_z"]
-    cols["waist_z"] = rec.root_pos[:, 2]
-    cols["com_x_ref"] = rec.references["com_x"]
-    cols["com_x"] = rec.com[:, 0]
-    cols["hand_x_ref"] = rec.references["hand_x"]
-    cols["hand_z_ref"] = rec.references["hand_z"]
-    for i, side in enumerate(("l_hand", "r_hand")):
-        cols[f"{side}_x"] = rec.palms[:, i, 0]
-        cols[f"{side}_z"] = rec.palms[:, i, 2]
-    tau = np.vstack([np.full((1, rec.torque.shape[1]), np.nan), rec.torque + rec.limit_torque])
-    for j, joint in enumerate(problem.robot.joints):
-        cols[f"tau_{joint}"] = tau[:, j]
-    for name, series in problem.constraints.series(rec).items():
-        cols[f"margin_{name}"] = series
-    return pd.DataFrame(cols)
-
-
-def _write_json(path: Path, data: dict) -> None:
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
-    tmp.replace(path)
+def _warn(message: str) -> None:
+    logging.getLogger("bench").warning(message)
 
 
 def run(cfg: DictConfig) -> dict:
     from bench.optimize import run_optimizer
     from bench.pipeline import build
+    from bench.schema import validate_run
 
+    validate_run(cfg)
     out = Path(HydraConfig.get().runtime.output_dir)
     problem, facts = build(cfg)
     optimizer = instantiate(cfg.optimizer)
     name = HydraConfig.get().runtime.choices.get("optimizer", "optimizer")
-    budget = cfg.optimizer.budget  # validated by run_optimizer
-    progress = _progress(budget + 1 if isinstance(budget, int) else None, enabled=name != "none")
+    budget = int(cfg.optimizer.budget)  # validated by the schema (and run_optimizer)
+    progress = _progress(budget + 1, enabled=name != "none")
     result = run_optimizer(optimizer, problem, seed=int(cfg.seed), budget=cfg.optimizer.budget,
                            on_evaluation=progress)
     progress.close()
-    summary = result.to_json_dict(optimizer=name, init=str(cfg.init.name))
-    summary["constraints_initial"] = dict(zip(problem.constraint_names, map(float, result.constraints_initial)))
     initial = problem.initial or problem.simulate(problem.x0)
-    summary["failure_initial"] = initial.record.failure
-    summary["grasp_time_initial_s"] = (
-        None if initial.record.grasp_step is None else float(initial.record.time[initial.record.grasp_step])
-    )
-    summary["x_initial"] = [float(v) for v in problem.x0]
-    if facts["diagnostics"] is not None:  # the start's physics (bench/diagnostics.py)
-        summary.update(facts["diagnostics"](problem, initial.record))
-    summary["retarget_ratios"] = facts["ratios"]
-    summary["duration_s"] = facts["duration_s"]
-    _write_json(out / "result.json", summary)
-    result.history_frame().to_csv(out / "history.csv", index=False)
-    trajectory_frame(problem, initial).to_csv(out / "trajectory.csv", index=False)
-    if name != "none" and result.feasible_best:
-        trajectory_frame(problem, problem.simulate(result.x_best)).to_csv(out / "trajectory_best.csv", index=False)
+    best = best_outcome(problem, result, initial, warn=_warn) if name != "none" and result.feasible_best else None
+    summary = write_run(out, problem, result, facts, optimizer=name, init=str(cfg.init.name), initial=initial,
+                        best=best)
     margins = ", ".join(f"{k} {v:+.3f}" for k, v in summary["constraints_initial"].items())
     line = (f"{name} init={summary['init']} seed={summary['seed']}: F_initial={summary['F_initial']:.2f} "
             f"({'feasible' if summary['feasible_initial'] else 'infeasible'}; {margins})")
@@ -145,7 +114,43 @@ def check_choices(argv: list[str], conf_dir: Path = CONF_DIR) -> None:
                 raise BenchError(f"{key}={choice}: unknown choice (known: {', '.join(known)})")
 
 
-@hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+def usage(conf_dir: Path = CONF_DIR) -> str:
+    """The text of ``python -m bench --help``: usage, the config groups and their choices, the
+    main keys, examples and what a run writes."""
+    choices = {group: sorted(p.stem for p in (conf_dir / group).glob("*.yaml") if not p.stem.startswith("_"))
+               for group in GROUPS}
+    groups = "\n".join(f"  {group + '=':<12}{', '.join(names)}" for group, names in choices.items())
+    return f"""usage: python -m bench [--help] [-m] [KEY=VALUE | GROUP=CHOICE ...]   (or: bench ...)
+
+Run one optimizer on one initial set of the iCub lift and write result.json, history.csv and
+trajectory.csv (trajectory_best.csv for the best point) in the run directory
+(outputs/<date>/<time>/, or hydra.run.dir=DIR). Arguments are Hydra overrides of
+{conf_dir / "config.yaml"}; -m sweeps comma-separated choices (multirun).
+
+config groups (GROUP=CHOICE; configs in {conf_dir}):
+{groups}
+
+main keys (KEY=VALUE; every value is checked, see bench/schema.py):
+  seed=0                     the optimizer's seed (an integer >= 0)
+  optimizer.budget=K         roll-outs the optimizer may ask for (an integer >= 1)
+  init.paths=[a.mvnx,...]    with init=files: your own Xsens MVNX recordings
+  promp.n_basis=5            ProMP basis functions per reference (>= 2); promp.width, promp.ridge
+  task.bounds.waist_z=[0,1]  bounds of the optimized weights (m, lower < upper); task.max_tilt, ...
+  controller.dt=0.01         control period (s); robot.timestep=0.001 physics step (s)
+  hydra.searchpath=[file://DIR]  add DIR/<group>/<name>.yaml choices (your own plugins)
+
+examples:
+  python -m bench optimizer=none init=rall                        # evaluate the initial point only
+  python -m bench optimizer=cobyla init=rall optimizer.budget=100 seed=0
+  python -m bench -m optimizer=cobyla,ags init=r1,rall             # a sweep
+  python -m bench init=files 'init.paths=[a.mvnx,b.mvnx]'          # your own recordings
+
+--cfg job prints the composed config, --hydra-help Hydra's own options. Bad input ends with one
+line on stderr ("error: <key>: expected <what>, got <value>") and exit status 2.
+"""
+
+
+@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
 def _hydra_main(cfg: DictConfig) -> None:
     try:
         run(cfg)
@@ -155,8 +160,13 @@ def _hydra_main(cfg: DictConfig) -> None:
 
 
 def main() -> None:
+    """The `bench` command (``python -m bench``)."""
+    argv = sys.argv[1:]
+    if "--help" in argv or "-h" in argv:
+        print(usage())
+        sys.exit(0)
     try:
-        check_choices(sys.argv[1:])
+        check_choices(argv)
     except BenchError as err:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)

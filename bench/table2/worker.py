@@ -7,8 +7,8 @@ into the store (`bench.table2.store`). It never raises: a run that fails is kept
 
 Files of a finished run (``out/runs/<key>/``):
 
-- ``result.json``: `RunResult.to_json_dict` (the same fields as ``python -m bench``) plus the
-  start's margins, the key and the code version;
+- ``result.json``: the same fields as ``python -m bench``'s (`bench.results`, which writes the
+  files of both) plus the key and the code version;
 - ``history.csv``: every roll-out (`RunResult.history_frame`);
 - ``trajectory.csv.gz``, ``trajectory_best.csv.gz``: the roll-outs of x0 and of the best point
   as time series (references, measured waist/CoM/palms, every joint torque, margins; the
@@ -32,10 +32,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
 
-import numpy as np
-
+from bench.results import F_MISMATCH_RTOL, TRAJECTORY_FORMAT  # noqa: F401 (kept importable from here)
 from bench.table2.grid import RunSpec
-from bench.table2.store import PROGRESS, RESULT, RunStore, write_json, write_progress
+from bench.table2.store import PROGRESS, RunStore, write_progress
 
 #: The columns of runs.csv that come from result.json, in order.
 RUN_FIELDS = (
@@ -44,8 +43,6 @@ RUN_FIELDS = (
 )
 FAILED = "failed"
 ORPHAN_EXIT = 3  # exit status of a worker whose grid process died
-TRAJECTORY_FORMAT = "%.7g"  # trajectories are for figures: 7 significant digits
-F_MISMATCH_RTOL = 1e-9  # relative difference tolerated between the best F and its re-simulation
 
 
 @dataclass(frozen=True)
@@ -164,50 +161,30 @@ class _Watch:
 
 
 def _run(task: RunTask, staging: Path, log: logging.Logger) -> dict:
-    """Build, optimize, re-simulate the best point, write the run's files into `staging`."""
+    """Build, optimize, re-simulate the best point, write the run's files into `staging`
+    (`bench.results.write_run`, as ``python -m bench`` does, trajectories compressed)."""
     from hydra.utils import instantiate
-    from omegaconf import OmegaConf
+    from omegaconf import DictConfig, OmegaConf
 
-    from bench.__main__ import trajectory_frame
     from bench.optimize import run_optimizer
     from bench.pipeline import build
+    from bench.results import best_outcome, write_run
+    from bench.schema import validate_run
 
     spec = task.spec
 
     (staging / "config.yaml").write_text(spec.config_yaml)
     cfg = OmegaConf.create(spec.config_yaml)
+    assert isinstance(cfg, DictConfig)  # a run's config is a mapping
+    validate_run(cfg)
     problem, facts = build(cfg)
     optimizer = instantiate(cfg.optimizer)
     watch = _Watch(staging, log, task)
     result = run_optimizer(optimizer, problem, seed=spec.seed, budget=spec.budget, on_evaluation=watch)
-    summary = result.to_json_dict(optimizer=spec.optimizer, init=spec.init)
     initial = problem.initial or problem.simulate(problem.x0)
-    if np.array_equal(result.x_best, problem.x0):
-        best = initial
-    else:
-        best = problem.simulate(result.x_best)
-        again = best.evaluation.f
-        if not math.isclose(again, result.F_best, rel_tol=F_MISMATCH_RTOL):
-            log.warning("re-simulated best point: F=%.10g, the run recorded %.10g (not deterministic?)",
-                        again, result.F_best)
-    summary.update({
-        "key": spec.key,
-        "code_version": spec.code_version,
-        "n_calls": int(result.n_calls),
-        "constraints_initial": dict(zip(problem.constraint_names, map(float, result.constraints_initial))),
-        "constraints_best": dict(zip(problem.constraint_names, map(float, best.evaluation.g))),
-        "failure_initial": initial.record.failure,
-        "x_initial": [float(v) for v in problem.x0],
-        "duration_s": facts["duration_s"],
-        "retarget_ratios": facts["ratios"],
-    })
-    if facts["diagnostics"] is not None:  # the start's physics (bench/diagnostics.py)
-        summary.update(facts["diagnostics"](problem, initial.record))
-    write_json(staging / RESULT, summary)
-    result.history_frame().to_csv(staging / "history.csv", index=False)
-    trajectory_frame(problem, initial).to_csv(staging / "trajectory.csv.gz", index=False, float_format=TRAJECTORY_FORMAT)
-    trajectory_frame(problem, best).to_csv(staging / "trajectory_best.csv.gz", index=False, float_format=TRAJECTORY_FORMAT)
-    return summary
+    best = best_outcome(problem, result, initial, warn=log.warning)
+    return write_run(staging, problem, result, facts, optimizer=spec.optimizer, init=spec.init, initial=initial,
+                     best=best, extra={"key": spec.key, "code_version": spec.code_version}, compressed=True)
 
 
 def execute(task: RunTask) -> dict:

@@ -11,8 +11,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def bench(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "bench", *args], cwd=ROOT, capture_output=True, text=True, timeout=300)
+def bench(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "bench", *args], cwd=cwd, capture_output=True, text=True, timeout=300)
 
 
 def test_optimizer_none_writes_the_contract(tmp_path):
@@ -24,7 +24,8 @@ def test_optimizer_none_writes_the_contract(tmp_path):
     assert isinstance(result["F_initial"], float) and result["F_initial"] > 0
     assert isinstance(result["feasible_initial"], bool)
     assert set(result["constraints_initial"]) == {"standing_height", "standing_tilt", "grasp", "return"}
-    assert result["n_evaluations"] == 1
+    assert result["n_evaluations"] == 1 and result["n_calls"] == 0
+    assert result["constraints_best"] == result["constraints_initial"]  # the best point is the start
     # the start's physics: stops, effort by joint group, how it reaches the box
     assert 0 <= result["stop_torque_share"] <= 1 and isinstance(result["joints_at_stop"], dict)
     assert set(result["F_by_group"]) == {"hips", "torso", "shoulders", "elbows", "wrists", "neck", "knees", "ankles"}
@@ -87,3 +88,52 @@ def test_external_optimizer_runs_from_the_cli(tmp_path):
 ])
 def test_bad_optimizer_input(tmp_path, args, needles):
     _one_line_error(bench("init=r1", *args, f"hydra.run.dir={tmp_path}"), *needles)
+
+
+@pytest.mark.parametrize("args,needles", [
+    (["seed=x"], ["seed: expected an integer >= 0, got 'x'"]),
+    (["promp.n_basis=1"], ["promp.n_basis: expected an integer >= 2"]),
+    (["optimizer=cobyla", "optimizer.budget=-5"], ["optimizer.budget: expected an integer >= 1, got -5"]),
+    (["controller.dt=0"], ["controller.dt: expected a number > 0 (s), got 0"]),
+    (["task.bounds.waist_z=[1.0,0.0]"], ["task.bounds.waist_z: expected [lower, upper] with lower < upper"]),
+])
+def test_a_bad_value_is_one_line(tmp_path, args, needles):
+    _one_line_error(bench("init=r1", *args, f"hydra.run.dir={tmp_path}"), *needles)
+
+
+@pytest.mark.parametrize("flag", ["--help", "-h"])
+def test_help_prints_usage_and_the_config_groups(flag, tmp_path):
+    proc = bench(flag, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith("usage: python -m bench")
+    for line in ("optimizer=  ags, ccmaes, cmaes, cobyla, none", "controller= hqp, hqp_s1, weighted", "examples:"):
+        assert line in proc.stdout
+    assert not list(tmp_path.iterdir())  # no run directory
+
+
+def test_runs_from_any_directory(tmp_path):
+    """The configs ship with the package: no need to be in the checkout."""
+    proc = bench("optimizer=none", "init=r1", "hydra.run.dir=run", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "run" / "result.json").read_text())["init"] == "r1"
+
+
+@pytest.mark.parametrize("script, needle", [("bench", "usage: python -m bench "),
+                                            ("bench-table2", "usage: python -m bench.table2")])
+def test_console_scripts_work_from_any_directory(script, needle, tmp_path):
+    path = Path(sys.executable).parent / script
+    if not path.exists():
+        pytest.skip(f"{script} is not installed in this environment (pip install -e . installs it)")
+    proc = subprocess.run([str(path), "--help"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith(needle)
+    if script == "bench":  # a run: Hydra finds the configs from the package, not from the working directory
+        proc = subprocess.run([str(path), "optimizer=none", "init=r1", "hydra.run.dir=run"], cwd=tmp_path,
+                              capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        assert (tmp_path / "run" / "result.json").is_file()
+    else:
+        proc = subprocess.run([str(path), "dry_run=true", "grid.inits=[r1]", "grid.optimizers=[cobyla]", "out=out"],
+                              cwd=tmp_path, capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        assert "1 runs" in proc.stdout
