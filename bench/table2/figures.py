@@ -78,7 +78,7 @@ def _band(ax: plt.Axes, x: np.ndarray, curves: np.ndarray, quantiles: Sequence[f
     ax.fill_between(x, q1, q3, color=color, alpha=BAND_ALPHA, lw=0)
 
 
-def _best_so_far(history: pd.DataFrame, length: int) -> np.ndarray:
+def best_so_far(history: pd.DataFrame, length: int) -> np.ndarray:
     """Best feasible f after each roll-out (NaN before the first feasible one), padded to
     `length` with the final value (a run that stopped early keeps its best)."""
     f = np.where(history["feasible"].astype(bool).to_numpy(), history["f"].to_numpy(dtype=float), np.inf)
@@ -100,7 +100,7 @@ def fig5_convergence(df: pd.DataFrame, store: RunStore, cfg: DictConfig, style: 
     for opt in dict.fromkeys(runs["optimizer"]):
         mine = runs[runs["optimizer"] == opt]
         length = int(mine["n_evaluations"].max())
-        curves = np.vstack([_best_so_far(pd.read_csv(store.run_dir(k) / "history.csv"), length) for k in mine["key"]])
+        curves = np.vstack([best_so_far(pd.read_csv(store.run_dir(k) / "history.csv"), length) for k in mine["key"]])
         _band(ax, np.arange(length), curves, quantiles, style.color[opt], style.name[opt])
     f0 = runs["F_initial"].iloc[0]
     if bool(runs["feasible_initial"].iloc[0]) and math.isfinite(f0):

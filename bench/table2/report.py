@@ -19,7 +19,7 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 from bench.table2.aggregate import DOUBLE_SLASH, FAILED, INFEASIBLE_START, PERCENT, SLASH
-from bench.table2.figures import _best_so_far
+from bench.table2.figures import best_so_far
 from bench.table2.store import RunStore, atomic_write_text
 
 CONVERGED = 0.95  # a run has converged once it holds this fraction of its final improvement
@@ -305,7 +305,7 @@ def claim_convergence(df: pd.DataFrame, store: RunStore, init: str) -> list[str]
         counts, late = [], []
         for key in runs[runs["optimizer"] == opt]["key"]:
             h = pd.read_csv(store.run_dir(key) / "history.csv")
-            best = _best_so_far(h, len(h))
+            best = best_so_far(h, len(h))
             if np.all(np.isnan(best)):
                 continue
             first, last = best[~np.isnan(best)][0], best[-1]
