@@ -36,22 +36,9 @@ quick_overrides:             # a first look: ags 200, cobyla 100, ccmaes 100 x 5
   - grid.budgets.ccmaes=100
 
 store:
-  code_version: auto         # auto = hash of the files below; any other string pins it (at your own risk)
-  code_roots: [bench, plugins, conf]   # folders (relative to the project) whose files make the code version
-  code_suffixes: [.py, .yaml, .yml, .json, .mvnx, .bvh, .c3d, .urdf, .xml, .csv, .txt]
-  code_exclude:              # post-processing only: changing these never invalidates a run
-    - bench/table2/aggregate.py
-    - bench/table2/figures.py
-    - bench/table2/report.py
-    - bench/table2/paper.yaml
-    - bench/table2/__main__.py
-    - bench/table2/runner.py
-    - bench/table2/settings.py
-    - conf/table2.yaml
-    - bench/perf.py                        # benchmarks and reports outside the grid
-    - bench/initial_sets.py
-    - bench/controller/bench_solvers.py
-    - bench/controller/bench_hierarchy.py
+  code_version: auto         # auto = a hash, by rule, of what a run executes and reads (docs/table2.md, "Keys"); any other string pins it (at your own risk)
+  code_entry: bench.table2.worker   # the run executor: it and every project module it imports (transitively, found statically), with every module a config's _target_ names ...
+  code_roots: [plugins, bench/data]  # ... every file under these folders (relative to the project; any plugin may be a target; the data runs read), and every config but this file
   packages: [numpy, scipy, mujoco, icub-models, mink, qpsolvers, daqp, quadprog, proxsuite, clarabel, osqp, nlopt, cma]
 
 table:
