@@ -45,3 +45,50 @@ def test_bad_grid_settings_fail_in_one_line(args, match):
     with pytest.raises(BenchError, match=match) as err:
         load_settings(args)
     assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("args, line", [
+    (["quick=maybe"], "quick: expected true or false, got 'maybe'"),
+    (["quick=1"], "quick: expected true or false, got 1"),
+    (["grid.seeds=x"], "grid.seeds: expected an integer >= 1, got 'x'"),
+    (["grid.deterministic_seed=-1"], "grid.deterministic_seed: expected an integer >= 0, got -1"),
+    (["parallel.n_jobs=two"], "parallel.n_jobs: expected an integer other than 0 (-1 = every core), got 'two'"),
+    (["parallel.exit_with_parent=yes"], "parallel.exit_with_parent: expected true or false, got 'yes'"),
+    (["dry_run=maybe"], "dry_run: expected true or false, got 'maybe'"),
+    (["grid.budgets.cobyla=0"], "grid.budgets.cobyla: expected an integer >= 1 or null, got 0"),
+    (["quick=true", "grid.budgets.ags=-5"], "grid.budgets.ags: expected an integer >= 1 or null, got -5"),
+    (["table.quantiles=[0.25,0.5]"], "table.quantiles: expected [q1, median, q3] (numbers in [0, 1]), got [0.25, 0.5]"),
+])
+def test_every_grid_value_is_checked(args, line):
+    with pytest.raises(BenchError) as err:
+        load_settings(args)
+    assert str(err.value) == line
+
+
+@pytest.mark.parametrize("args, line", [
+    (["promp.n_basis=1"], "promp.n_basis: expected an integer >= 2"),
+    (["task.bounds.com_x=[0.5,-0.5]"], "task.bounds.com_x: expected [lower, upper] with lower < upper (m), got [0.5, -0.5]"),
+    (["controller.dt=0"], "controller.dt: expected a number > 0 (s), got 0"),
+])
+def test_run_level_values_are_checked_before_any_run(args, line):
+    with pytest.raises(BenchError, match=line.replace("[", r"\[").replace("(", r"\(").replace(")", r"\)")):
+        load_settings(["grid.inits=[r1]", "grid.optimizers=[cobyla]", *args])
+
+
+def test_run_level_checks_leave_unknown_choices_to_the_plan():
+    """An override that does not compose is named by `plan` (with the known choices), not here."""
+    settings = load_settings(["grid.optimizers=[nope]", "controller=weighted"])
+    assert settings.run_overrides == ("controller=weighted",)
+
+
+@pytest.mark.parametrize("flag", ["--help", "-h"])
+def test_help_prints_usage_and_the_grid_keys(flag, capsys):
+    from bench.table2.__main__ import main
+
+    assert main([flag, "grid.seeds=0"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: python -m bench.table2")
+    for key in ("grid.inits=", "grid.seeds=30", "parallel.n_jobs=-1", "quick=false", "out=outputs/table2",
+                "store.code_version=auto", "figures.convergence_init=r2", "grid.budgets.<optimizer>=K"):
+        assert key in out, key
+    assert "examples:" in out and "dry_run=true" in out
