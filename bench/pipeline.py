@@ -5,6 +5,7 @@ names a plugin.
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -139,6 +140,8 @@ def early_stop(task: DictConfig) -> EarlyStop | None:
 
 def build(cfg: DictConfig) -> tuple[LiftProblem, dict[str, Any]]:
     """The problem for a composed config, and facts worth reporting (ratios, robot changes)."""
+    if cfg.get("alias"):  # a config choice kept under an old name says what it now means
+        print(f"note: {cfg.alias}", file=sys.stderr)
     robot: Robot = instantiate(cfg.robot, _convert_="all")
     solver = instantiate(cfg.solver, _convert_="all")
     controller = instantiate(cfg.controller, solver=solver, _recursive_=False)

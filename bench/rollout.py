@@ -25,9 +25,8 @@ Units: seconds, metres, radians, N·m; world frame X forward, Y left, Z up.
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
-from typing import Mapping
+from typing import Callable, Mapping
 
 import mujoco
 import numpy as np
@@ -125,14 +124,16 @@ class Rollout:
         # nearer to at either end of the period: right unless it touched both within 10 ms.
         self.joint_range = self.model.jnt_range[[self.model.joint(j).id for j in robot.joints]]
 
-    def run(self, references: Mapping[str, np.ndarray]) -> Record:
-        """Play the references (name -> values at the T+1 control instants)."""
+    def run(self, references: Mapping[str, np.ndarray],
+            commands: Callable[[int], np.ndarray] | None = None) -> Record:
+        """Play the references (name -> values at the T+1 control instants). `commands(k)`
+        gives the joint references (rad) for control period k; by default the controller's
+        step toward the references at instant k + 1 (`bench.perf` replays recorded ones)."""
         m, d = self.model, self.data
         lengths = {len(v) for v in references.values()}
         if len(lengths) != 1:
             raise BenchError(f"rollout: references have different lengths {sorted(lengths)}")
         n = lengths.pop()
-        timings = self.controller.timings  # stage -> seconds when profiling (bench.perf), else None
         n_steps = n - 1
         mujoco.mj_resetData(m, d)
         m.body_mass[self.payload_ids] = 0.0
@@ -152,7 +153,6 @@ class Rollout:
         limit_torque = np.zeros((n_steps, nj))
         ctrl = np.zeros((n_steps, m.nu))
         sensor_sums = np.zeros((n_steps, m.nsensordata))  # per control period, over its substeps
-        sensors = d.sensordata  # a view of MjData's array, live across mj_step
         grasp_step = None
         failure = stopped = None
         stop = self.early_stop
@@ -177,22 +177,13 @@ class Rollout:
         k_done = 0
         for k in range(n_steps):
             try:
-                q_ref = self.controller.step(references, k + 1)
+                q_ref = self.controller.step(references, k + 1) if commands is None else commands(k)
             except BenchError as err:
                 failure = f"controller failed at t = {k * self.controller.dt:.2f} s: {err}"
                 break
             d.ctrl[:] = q_ref
             ctrl[k] = q_ref
-            t0 = time.perf_counter() if timings is not None else 0.0
-            # Period means over the physics substeps. The whole sensor vector (motor and limit
-            # torques among it) is summed, one vector operation per substep, and the torques
-            # are picked from the sums once, after the episode: the same numbers.
-            period_sum = sensor_sums[k]
-            for _ in range(self.substeps):
-                mujoco.mj_step(m, d)
-                period_sum += sensors
-            if timings is not None:
-                timings["physics"] = timings.get("physics", 0.0) + time.perf_counter() - t0
+            self.physics_period(sensor_sums[k])
             if bad_qpos.number or bad_qvel.number or bad_qacc.number:
                 failure = f"physics diverged at t = {(k + 1) * self.controller.dt:.2f} s"
                 break
@@ -222,6 +213,16 @@ class Rollout:
         return Record(times, {k: np.asarray(v) for k, v in references.items()}, root_pos, tilt, com, palms,
                       torque, limit_torque, joint_pos, ctrl, payload, grasp_step, failure,
                       info={"qp_fallbacks": fallbacks} if fallbacks else {}, stopped=stopped, n_simulated=k_done)
+
+    def physics_period(self, period_sum: np.ndarray) -> None:
+        """One control period of physics: `substeps` MuJoCo steps, the sensors summed into
+        `period_sum` (nsensordata,). The whole sensor vector (motor and limit torques among it)
+        is summed, one vector operation per substep, and the torques are picked from the sums
+        once, after the episode: the same numbers as per-step means."""
+        m, d, sensors = self.model, self.data, self.data.sensordata
+        for _ in range(self.substeps):
+            mujoco.mj_step(m, d)
+            period_sum += sensors
 
     def _stop_sign(self, joint_pos: np.ndarray) -> np.ndarray:
         """+1 where a period's joint was nearer its lower stop than its upper one (at the

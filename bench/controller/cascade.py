@@ -60,14 +60,15 @@ control flow, the QP backend calls and the active-set re-solve.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from typing import NamedTuple, Protocol
 
 import numpy as np
 from scipy.optimize import nnls
 
 from bench.controller.cascade_kernels import (CLOSED_FORM_LEVEL, DONE, NOT_FINITE, SKIPPED_LEVEL, advance,
-                                              level_setup, run_levels)
+                                              run_levels)
+from bench.controller.hierarchy import Levels, QPError, Rows, solve_arrays
 from bench.errors import BenchError
 
 CLOSED_FORM = "closed-form"
@@ -77,39 +78,16 @@ ACTIVE_SET = "active-set"
 SKIPPED = "skipped"
 _PATHS = {SKIPPED_LEVEL: SKIPPED, CLOSED_FORM_LEVEL: CLOSED_FORM}  # run_levels' codes
 
-
-def check_level(owner: str, k: int, A: np.ndarray, b: np.ndarray, n: int,
-                finite: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """Level k's (A, b) as float arrays of shapes (m, n) and (m,), finite (unless ``finite`` is
-    False: the caller tests it), or a BenchError naming `owner` and the level."""
-    A = np.ascontiguousarray(A, dtype=float)  # the compiled kernels take C-ordered arrays
-    b = np.ascontiguousarray(b, dtype=float)
-    if A.ndim != 2 or A.shape[1] != n or b.shape != (A.shape[0],):
-        raise BenchError(
-            f"{owner} level {k}: expected A of shape (m, {n}) and b of shape (m,), got {A.shape} and {b.shape}"
-        )
-    if finite and not (np.isfinite(A).all() and np.isfinite(b).all()):
-        raise BenchError(f"{owner} level {k}: A and b must be finite")
-    return A, b
+__all__ = ["Cascade", "QPError", "Rows", "Start", "one_sided", "weighted_sum"]
 
 
-class Rows(NamedTuple):
-    """The constraints as the kernels take them: general rows C x ≤ e (with their norms), then
-    the box rows box_lo_i ≤ x[box_index_i] ≤ box_hi_i (±inf for an unbounded side). The box
-    rows are kept as indices: gathering rows of a basis costs a fraction of the matrix
-    product with their dense unit rows, and gives the same numbers; and as ranged rows (one
-    per variable, not a pair) they halve the rows of every level's QP."""
+class Start(NamedTuple):
+    """Where a cascade starts instead of at the top: level `k` (0-based), the solution `x` (n,)
+    of the levels above and an orthonormal basis `N` (n, r) of the directions they left free."""
 
-    C: np.ndarray  # (p, n)
-    e: np.ndarray  # (p,)
-    row_norms: np.ndarray  # (p,)
-    box_index: np.ndarray  # (q,) int, distinct
-    box_lo: np.ndarray  # (q,)
-    box_hi: np.ndarray  # (q,)
-
-
-class QPError(BenchError):
-    """A level's QP had no solution (infeasible constraints or a solver failure)."""
+    k: int
+    x: np.ndarray
+    N: np.ndarray
 
 
 class Solver(Protocol):
@@ -245,94 +223,50 @@ class Cascade:
     def solver_name(self) -> str:
         return str(getattr(self.solver, "name", type(self.solver).__name__))
 
-    def solve(
-        self,
-        levels: Sequence[tuple[np.ndarray, np.ndarray]],
-        G: np.ndarray | None = None,
-        h: np.ndarray | None = None,
-        lb: np.ndarray | None = None,
-        ub: np.ndarray | None = None,
-    ) -> np.ndarray:
-        """The velocity x (shape (n,)) of the strict hierarchy ``levels``, highest first.
-
-        ``G`` (m, n) and ``h`` (m,) give G x ≤ h (h may hold +inf); ``lb``, ``ub`` (n,) give
-        lb ≤ x ≤ ub with ±inf for unbounded entries (the floating base). Raises `QPError`,
-        naming the solver and the level, when a level's QP has no solution. With no task rows
-        at all, x = 0.
-        """
-        return self.solve_rows(levels, self._constraint_rows(G, h, lb, ub))
-
-    def solve_rows(self, levels: Sequence[tuple[np.ndarray, np.ndarray]], rows: Rows) -> np.ndarray:
-        """`solve` with the constraints already as `Rows` (as `_constraint_rows` builds them;
-        not checked again)."""
-        checked = [self._check_level(k, A, b) for k, (A, b) in enumerate(levels, start=1)]
-        edges = np.cumsum([0] + [b.size for _, b in checked])
-        A = np.concatenate([A for A, _ in checked]) if checked else np.zeros((0, self.n))
-        b = np.concatenate([b for _, b in checked]) if checked else np.zeros(0)
-        return self.solve_stacked(A, b, edges, rows)
-
-    def solve_stacked(self, A: np.ndarray, b: np.ndarray, edges: np.ndarray, rows: Rows) -> np.ndarray:
-        """`solve_rows` with the levels stacked: level i is rows edges[i]:edges[i + 1] of A
-        (M, n) and b (M,), both C-contiguous floats (not checked again; NaN and infinities are
-        still caught): the entry of a controller whose stack and limits keep one structure,
-        which it builds once and refills every control step.
+    def solve(self, levels: Levels, rows: Rows, start: Start | None = None) -> np.ndarray:
+        """The velocity x (shape (n,)) of the strict hierarchy `levels` under `rows` (see
+        `bench.controller.hierarchy`), from the top or from `start`. Raises `QPError`, naming the
+        solver and the level, when a level's QP has no solution. With no task rows, x = 0.
 
         The levels that need no QP run in one compiled call (`run_levels`); Python takes over
         only for a level's QP backend (and its active-set re-solve)."""
-        x, N, first = np.zeros(self.n), self._no_basis, True
+        A, b, edges = levels
+        if start is None:
+            k, x, N, first = 0, np.zeros(self.n), self._no_basis, True
+        else:
+            k, x, N, first = start.k, start.x, start.N, False
         pending = self._no_pending
         paths: list = []
-        k, n_levels = 0, edges.size - 1
+        n_levels = edges.size - 1
         while True:
-            k, x, N, first, B, d, q, Cu, lo, hi, rank, status, codes = run_levels(
-                A, b, edges, k, x, N, first, *pending, *rows,
-                self.regularization, self.rank_tol, self.feasibility_tol, self.closed_form)
-            paths.append(codes)
-            if status == DONE:
+            state = run_levels(A, b, edges, k, x, N, first, *pending, *rows,
+                               self.regularization, self.rank_tol, self.feasibility_tol, self.closed_form)
+            paths.append(state.codes)
+            if state.status == DONE:
+                x = state.x
                 break
-            if status == NOT_FINITE:
+            k = state.k
+            if state.status == NOT_FINITE:
                 raise BenchError(f"cascade level {k + 1}: A and b must be finite")
-            u, path = self._qp(k + 1, q, Cu, lo, hi, first)
+            u, path = self._qp(k + 1, state.q, state.Cu, state.lo, state.hi, state.first)
             paths.append(path)
             if k == n_levels - 1:  # the last level: nothing below needs its free directions
-                x = advance(x, B, d, u, B.shape[1])[0]
+                x = advance(state.x, state.B, state.d, u, state.B.shape[1])[0]
                 break
-            pending, k = (B, d, u, rank), k + 1
+            x, N, first = state.x, state.N, state.first
+            pending, k = (state.B, state.d, u, state.rank), k + 1
         self._paths = paths
         return x
 
-    # -- one level ------------------------------------------------------------------------
+    def solve_arrays(self, levels: Iterable[tuple[np.ndarray, np.ndarray]], G: np.ndarray | None = None,
+                     h: np.ndarray | None = None, lb: np.ndarray | None = None,
+                     ub: np.ndarray | None = None) -> np.ndarray:
+        """`solve` for plain arrays: levels [(A_1, b_1), ...], G x ≤ h, lb ≤ x ≤ ub (checked
+        by `bench.controller.hierarchy.solve_arrays`)."""
+        return solve_arrays(self, list(levels), self.n, G, h, lb, ub, owner="cascade",
+                            feasibility_tol=self.feasibility_tol)
 
-    def _level(
-        self,
-        k: int,
-        A: np.ndarray,
-        b: np.ndarray,
-        x: np.ndarray,
-        N: np.ndarray | None,
-        rows: Rows,
-        last: bool = False,
-    ) -> tuple[np.ndarray, np.ndarray | None, str]:
-        """Solve level k around x in span(N); return the new x, the new N (None after the
-        ``last`` level: nothing below needs it) and the path taken. (`solve_stacked` runs the
-        same steps, the closed-form levels compiled; this one level at a time is for callers
-        that interleave levels with their own solves, see `bench.controller.daqp_hqp`.)
-
-        ``N`` None means no level was solved yet: x = 0 and every direction is free.
-        """
-        first = N is None
-        B, d, q, Cu, lo, hi, rank, feasible, finite = level_setup(
-            A, b, x, self._no_basis if first else N, first, last, *rows,
-            self.regularization, self.rank_tol, self.feasibility_tol)
-        if not finite:
-            raise BenchError(f"cascade level {k}: A and b must be finite")
-        if self.closed_form and feasible:
-            u, path = -q, CLOSED_FORM
-        else:
-            u, path = self._qp(k, q, Cu, lo, hi, first)
-        # After the last level nothing needs the free directions: lock them all (N empty).
-        x, N = advance(x, B, d, u, B.shape[1] if last else rank)
-        return x, (None if last else N), path
+    # -- one level's QP -----------------------------------------------------------------------
 
     def _qp(self, k: int, q: np.ndarray, Cu: np.ndarray, lo: np.ndarray, hi: np.ndarray,
             first: bool) -> tuple[np.ndarray, str]:
@@ -399,51 +333,3 @@ class Cascade:
             lam = np.linalg.lstsq(Ca.T, -grad, rcond=self.rank_tol)[0]
             working[np.flatnonzero(working)[np.argmin(lam)]] = False
         return None
-
-    # -- input checks -----------------------------------------------------------------------
-
-    def _check_level(self, k: int, A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return check_level("cascade", k, A, b, self.n, finite=False)  # level_setup tests finiteness
-
-    def _constraint_rows(
-        self,
-        G: np.ndarray | None,
-        h: np.ndarray | None,
-        lb: np.ndarray | None,
-        ub: np.ndarray | None,
-    ) -> Rows:
-        """G x ≤ h (rows with their norms) and the finite entries of lb ≤ x ≤ ub (as box rows)."""
-        n = self.n
-        C, e, norms = np.zeros((0, n)), np.zeros(0), np.zeros(0)
-        if G is not None or h is not None:
-            if G is None or h is None:
-                raise BenchError("cascade: G and h must be given together")
-            G = np.asarray(G, dtype=float)
-            h = np.asarray(h, dtype=float)
-            if G.ndim != 2 or G.shape[1] != n or h.shape != (G.shape[0],):
-                raise BenchError(
-                    f"cascade: expected G of shape (m, {n}) and h of shape (m,), "
-                    f"got {G.shape} and {h.shape}"
-                )
-            if not np.isfinite(G).all() or np.isnan(h).any() or np.isneginf(h).any():
-                raise BenchError("cascade: G must be finite and h finite or +inf")
-            keep = ~np.isposinf(h)  # rows with h = +inf bound nothing
-            G, h = G[keep], h[keep]
-            g_norms = np.sqrt(np.einsum("ij,ij->i", G, G))
-            zero = g_norms == 0  # 0 ≤ h_i: vacuous; 0 ≤ h_i < 0: infeasible
-            if np.any(h[zero] < -self.feasibility_tol):
-                raise QPError(
-                    f"QP solver {self.solver_name!r} not called at level 1: a zero row of G "
-                    "has h < 0 (infeasible constraints)"
-                )
-            C, e, norms = np.ascontiguousarray(G[~zero]), h[~zero], g_norms[~zero]
-        if lb is None and ub is None:
-            return Rows(C, e, norms, np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))
-        bound = {}
-        for name, v, missing in (("ub", ub, np.inf), ("lb", lb, -np.inf)):
-            v = np.full(n, missing) if v is None else np.asarray(v, dtype=float)
-            if v.shape != (n,) or np.isnan(v).any():
-                raise BenchError(f"cascade: {name} must have shape ({n},) without NaN, got {v.shape}")
-            bound[name] = v
-        index = np.flatnonzero(np.isfinite(bound["ub"]) | np.isfinite(bound["lb"]))
-        return Rows(C, e, norms, index, bound["lb"][index], bound["ub"][index])

@@ -20,6 +20,8 @@ x_new = x + B (d ∘ u).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
@@ -215,6 +217,29 @@ SKIPPED_LEVEL, CLOSED_FORM_LEVEL = 0, 1
 DONE, NEEDS_QP, NOT_FINITE = 0, 1, 2
 
 
+class LevelState(NamedTuple):
+    """Where `run_levels` stopped: at level `k` (0-based) with the solution `x` of the levels
+    above and the basis `N` of the directions they left free (`first`: none solved yet);
+    `status` DONE (x is the hierarchy's solution), NEEDS_QP (level k's QP, set up as
+    `level_setup` returns it in B, d, q, Cu, lo, hi, rank, is the caller's to solve) or
+    NOT_FINITE (level k holds a NaN or an infinity); ``codes[i]`` is SKIPPED_LEVEL or
+    CLOSED_FORM_LEVEL for each level run, −1 for the others."""
+
+    k: int
+    x: np.ndarray
+    N: np.ndarray
+    first: bool
+    B: np.ndarray
+    d: np.ndarray
+    q: np.ndarray
+    Cu: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    rank: int
+    status: int
+    codes: np.ndarray
+
+
 @njit(cache=True)
 def run_levels(A, b, edges, k, x, N, first, pending_B, pending_d, pending_u, pending_rank,
                C, e, row_norms, box_index, box_lo, box_hi, eps, rank_tol, tol, closed_form):
@@ -237,10 +262,7 @@ def run_levels(A, b, edges, k, x, N, first, pending_B, pending_d, pending_u, pen
             as in `level_setup`; closed_form: whether the closed-form shortcut is allowed.
 
     Returns:
-        (k, x, N, first, B, d, q, Cu, lo, hi, rank, status, codes): status DONE (every level run;
-        x is the solution), NEEDS_QP (level k's QP, set up as `level_setup` returns it, is the
-        caller's to solve) or NOT_FINITE (level k holds a NaN or an infinity); codes[i] is
-        SKIPPED_LEVEL or CLOSED_FORM_LEVEL for each level run here, −1 for the others.
+        a `LevelState`.
     """
     n_levels = edges.size - 1
     codes = np.full(n_levels, -1, dtype=np.int64)
@@ -257,13 +279,14 @@ def run_levels(A, b, edges, k, x, N, first, pending_B, pending_d, pending_u, pen
         B, d, q, Cu, lo, hi, rank, feasible, finite = level_setup(
             Ak, bk, x, N, first, last, C, e, row_norms, box_index, box_lo, box_hi, eps, rank_tol, tol)
         if not finite:
-            return k, x, N, first, B, d, q, Cu, lo, hi, rank, NOT_FINITE, codes
+            return LevelState(k, x, N, first, B, d, q, Cu, lo, hi, rank, NOT_FINITE, codes)
         if not (closed_form and feasible):
-            return k, x, N, first, B, d, q, Cu, lo, hi, rank, NEEDS_QP, codes
+            return LevelState(k, x, N, first, B, d, q, Cu, lo, hi, rank, NEEDS_QP, codes)
         x, N = advance(x, B, d, -q, B.shape[1] if last else rank)
         first = False
         codes[k] = CLOSED_FORM_LEVEL
         k += 1
     # Done: only x (and codes) are read; the other slots return arrays the caller passed in,
     # which cost nothing to hand back (a new array costs ~0.3 µs to box).
-    return k, x, pending_B, first, pending_B, pending_d, pending_u, pending_B, pending_d, pending_d, 0, DONE, codes
+    return LevelState(k, x, pending_B, first, pending_B, pending_d, pending_u, pending_B, pending_d, pending_d, 0,
+                      DONE, codes)

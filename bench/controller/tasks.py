@@ -1,22 +1,27 @@
-"""The tasks of a stack, as small `mink` tasks over one kinematic `mink.Configuration`.
+"""The tasks of a stack: what each one is, declared; the rows come from one evaluator.
 
-Every task is a `mink.Task` (so mink's `build_ik` can weigh them all in one QP, the `weighted`
-backend) and follows one life cycle: `bind(model, sites)` resolves names, `reset(configuration)`
+A built-in task declares its kind (a frame's pose, a point's position, the centre of mass,
+joint angles), the site it is about, which of its rows it holds and its targets; the compiled
+evaluator `bench.controller.rows.task_rows` fills the rows of every such task of a stack in one
+call. A task follows one life cycle: `bind(model, sites)` resolves names, `reset(configuration)`
 holds whatever it does not track at its initial value, `track(references, k)` sets the target
 from the reference trajectories at control step k. mink's residual convention applies: a task
 contributes rows `cost * J dq = -gain * cost * e`, dq the configuration displacement over one
 control period (dq / dt is the velocity sent to the robot).
 
+Every task is also a `mink.Task` (its `compute_jacobian`/`compute_error` run the same
+evaluator on that task alone), so mink's `build_ik` can weigh them all in one QP (the
+`weighted` backend).
+
 Why not mink's own FrameTask, ComTask and PostureTask: the paper's tasks are components in the
 world frame (waist Z, CoM X, hand X and Z) with the others held, while mink's FrameTask weighs
 errors per axis of the moving frame (a body twist) and its ComTask tracks all three CoM axes;
 and the strict cascade evaluates every task at every 10 ms step of ~10^5 roll-outs, where
-mink's general SE(3) machinery costs 25-40 us per task against a few here. So each task fills
-its Jacobian and error rows straight into a preallocated buffer (`fill`), from MuJoCo's own
-world-frame Jacobians (`mj_jacSite`, `mj_jacSubtreeCom`); the strict-priority controller then
-selects and weights the rows of the whole stack in one compiled call. The built-in tasks go
-further: one compiled call fills and weights them all (`bench.controller.task_kernels`, MuJoCo's
-C functions from numba), with the same numbers as their `fill`.
+mink's general SE(3) machinery costs 25-40 us per task against ~1 here.
+
+A task of your own: subclass `PythonTask` and write its `fill` (the adapter: the controller
+runs it beside the compiled rows of the built-in tasks). A task that is a new combination of
+the built-in kinds (e.g. a frame's orientation alone) needs no `fill` at all: declare it.
 
 Orientation errors are the rotation vector of R R*^T in the world frame, with the world angular
 Jacobian: exact to first order in the error, which for the held frames here (feet, root) stays
@@ -33,7 +38,7 @@ import mink
 import mujoco
 import numpy as np
 
-from bench.controller.task_kernels import COM, FRAME, POSITION, POSTURE
+from bench.controller.rows import COM, FRAME, POSITION, POSTURE, PYTHON, Kinematics, TaskTable, task_rows
 from bench.errors import BenchError
 
 _AXES = {"x": 0, "y": 1, "z": 2}
@@ -49,34 +54,30 @@ def _axes(axes: Sequence[str], key: str) -> np.ndarray:
 
 
 class RowTask(mink.Task):
-    """A task whose rows are selected and weighted from the Jacobian and error rows it fills.
+    """A task as the stack sees it: `n_source` source rows (Jacobian (n_source, nv) and error
+    (n_source,), world frame, metres and radians), of which those in `row_map` are its task
+    rows: task row r is ``cost[r] * jac[row_map[r]]`` with right-hand side
+    ``-gain * cost[r] * err[row_map[r]]`` (mink's residual convention).
 
-    Subclasses call `_allocate(model, n_source, row_map)` in `bind` (``row_map``: which of the
-    n_source rows they fill are task rows, e.g. the axes of a position) and implement
-    `fill(configuration, jac, err)`: the Jacobian rows (n_source, nv) and errors (n_source,)
-    written into the given buffers, world frame, metres and radians. A task row
-    r is then ``cost[r] * jac[row_map[r]]`` with right-hand side
-    ``-gain * cost[r] * err[row_map[r]]`` (mink's residual convention): `HQPController` forms
-    them for the whole stack in one compiled call (`gather_rows`), mink's `build_ik` through
-    `compute_jacobian` and `compute_error`.
-
-    A task with a `kind` (the built-in ones) can also be filled by the compiled
-    `bench.controller.task_kernels.task_rows`, with the same numbers: it says where its rows
-    come from (`compiled_spec`) and keeps its targets where the kernel reads them
-    (`share_targets`), writing them in place from then on. A task without one (``kind`` None,
-    e.g. a user's) keeps the whole stack on the Python path.
+    Subclasses declare `kind` (`bench.controller.rows`), and in `bind` call `_declare`;
+    `holds` says which parts of a frame are held (position, orientation) and `site_id` which
+    site a task is about. Targets live where the evaluator reads them (`share_targets`).
     """
 
-    kind: int | None = None
+    kind: int = PYTHON
+    holds: tuple[int, int] = (0, 0)
+    site_id: int = 0
 
     def __init__(self, name: str, cost: np.ndarray, gain: float):
         self.name = name
         super().__init__(cost=np.asarray(cost, dtype=float), gain=gain)
 
-    def _allocate(self, model: mujoco.MjModel, n_source: int, row_map: np.ndarray) -> None:
+    def _declare(self, model: mujoco.MjModel, n_source: int, row_map: np.ndarray) -> None:
+        """The task's source rows: how many, and which of them are task rows."""
         self.row_map = np.asarray(row_map, dtype=np.int64)
         self._src_jac = np.zeros((n_source, model.nv))
         self._src_err = np.zeros(n_source)
+        self._alone: tuple | None = None  # this task's own table, for mink's interface
 
     @property
     def n_source(self) -> int:
@@ -89,17 +90,23 @@ class RowTask(mink.Task):
             raise BenchError(f"task {self.name}.frame: unknown frame '{self.frame}' (known: {sorted(sites)})")
         return model.site(sites[self.frame]).id
 
-    def fill(self, configuration: mink.Configuration, jac: np.ndarray, err: np.ndarray) -> None:
-        raise NotImplementedError  # pragma: no cover - every task implements it
-
-    def compiled_spec(self) -> tuple[int, int, int]:
-        """(site id, holds a position, holds an orientation) for `task_rows` (kinds only)."""
-        return 0, 0, 0
-
     def share_targets(self, position: np.ndarray, orientation: np.ndarray, joints: np.ndarray) -> None:
         """Keep the targets in these arrays from now on (views into a `TaskTable`): a
         position (3,) in metres, the target orientation's conjugate quaternion (4,), joint
         angles (rad). Each task uses what it has; the current values move over."""
+
+    def targets(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The live target arrays: a position (3,), m; the target orientation's conjugate
+        quaternion (4,); joint angles, rad (zeros where the task has none)."""
+        return np.zeros(3), np.zeros(4), np.zeros(0)
+
+    def fill(self, configuration: mink.Configuration, jac: np.ndarray, err: np.ndarray) -> None:
+        """This task's source rows at `configuration`, into `jac` and `err`: the evaluator,
+        run on this task alone (a `PythonTask` writes its own)."""
+        data = configuration.data
+        if self._alone is None or self._alone[0] is not data:
+            self._alone = (data, Kinematics(configuration.model, data).arrays)
+        task_rows(*TaskTable.alone(self, jac), *self._alone[1], jac, err)
 
     # mink's interface (used by the weighted backend and by user code)
     def compute_error(self, configuration: mink.Configuration) -> np.ndarray:
@@ -112,6 +119,24 @@ class RowTask(mink.Task):
 
     def track(self, references: References, k: int) -> None:
         pass
+
+
+class PythonTask(RowTask):
+    """The adapter for a task of your own, whose rows no built-in kind describes.
+
+    Implement `bind(model, sites)` (resolve names, then ``self._declare(model, n_source,
+    row_map)``), `reset(configuration)` and `fill(configuration, jac, err)`: the Jacobian rows
+    (n_source, nv) and the errors (n_source,) at the controller's kinematic `configuration`,
+    world frame, metres and radians, written into the given buffers. The controller calls
+    `fill` each control step, after the compiled evaluator has filled the built-in tasks' rows
+    (theirs stay compiled), then weights and stacks every task's rows alike. MuJoCo's Python
+    functions (``mujoco.mj_jacSite(configuration.model, configuration.data, ...)``) and the
+    configuration's data (``site_xpos``, ``subtree_com``, ...) are what `fill` usually needs."""
+
+    kind = PYTHON
+
+    def fill(self, configuration: mink.Configuration, jac: np.ndarray, err: np.ndarray) -> None:
+        raise NotImplementedError(f"{type(self).__name__}.fill: a PythonTask writes its own rows")
 
 
 class _Tracking:
@@ -129,6 +154,9 @@ class _Tracking:
     def share_targets(self, position: np.ndarray, orientation: np.ndarray, joints: np.ndarray) -> None:
         position[:] = self.target
         self.target = position
+
+    def targets(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self.target, np.zeros(4), np.zeros(0)
 
     def track(self, references: References, k: int) -> None:
         for axis, ref in self._follow_idx:
@@ -154,17 +182,10 @@ class PositionTask(_Tracking, RowTask):
 
     def bind(self, model: mujoco.MjModel, sites: Mapping[str, str]) -> None:
         self.site_id = self._bind_site(model, sites)
-        self._allocate(model, 3, self.axes)  # x, y, z filled; the axes are the task's rows
+        self._declare(model, 3, self.axes)  # x, y, z filled; the axes are the task's rows
 
     def reset(self, configuration: mink.Configuration) -> None:
         self.target[:] = configuration.data.site_xpos[self.site_id]
-
-    def fill(self, configuration: mink.Configuration, jac: np.ndarray, err: np.ndarray) -> None:
-        mujoco.mj_jacSite(configuration.model, configuration.data, jac, None, self.site_id)
-        np.subtract(configuration.data.site_xpos[self.site_id], self.target, out=err)
-
-    def compiled_spec(self) -> tuple[int, int, int]:
-        return self.site_id, 1, 0
 
 
 class ComTask(_Tracking, RowTask):
@@ -179,14 +200,10 @@ class ComTask(_Tracking, RowTask):
         RowTask.__init__(self, name, np.full(len(self.axes), float(cost)), gain)
 
     def bind(self, model: mujoco.MjModel, sites: Mapping[str, str]) -> None:
-        self._allocate(model, 3, self.axes)
+        self._declare(model, 3, self.axes)
 
     def reset(self, configuration: mink.Configuration) -> None:
         self.target[:] = configuration.data.subtree_com[1]
-
-    def fill(self, configuration: mink.Configuration, jac: np.ndarray, err: np.ndarray) -> None:
-        mujoco.mj_jacSubtreeCom(configuration.model, configuration.data, jac, 1)
-        np.subtract(configuration.data.subtree_com[1], self.target, out=err)
 
 
 class FrameTask(RowTask):
@@ -202,20 +219,16 @@ class FrameTask(RowTask):
         self.frame = frame
         pos = cost if position_cost is None else position_cost
         ori = cost if orientation_cost is None else orientation_cost
-        self._parts = [p for p, c in (("position", pos), ("orientation", ori)) if c > 0]
-        if not self._parts:
+        self.holds = (int(pos > 0), int(ori > 0))
+        if not any(self.holds):
             raise BenchError(f"task {name}: position_cost and orientation_cost are both 0")
         costs = [np.full(3, float(c)) for c in (pos, ori) if c > 0]
         super().__init__(name, np.concatenate(costs), gain)
 
     def bind(self, model: mujoco.MjModel, sites: Mapping[str, str]) -> None:
         self.site_id = self._bind_site(model, sites)
-        n = 3 * len(self._parts)
-        self._allocate(model, n, np.arange(n))
-        rows = {part: slice(3 * i, 3 * i + 3) for i, part in enumerate(self._parts)}
-        self._pos_rows, self._ori_rows = rows.get("position"), rows.get("orientation")  # None: not held
-        self._quat = np.zeros(4)
-        self._quat_err = np.zeros(4)
+        n = 3 * sum(self.holds)
+        self._declare(model, n, np.arange(n))
         self.target_pos = np.zeros(3)
         self._target_inv = np.zeros(4)
 
@@ -225,25 +238,13 @@ class FrameTask(RowTask):
         mujoco.mju_mat2Quat(quat, configuration.data.site_xmat[self.site_id])
         mujoco.mju_negQuat(self._target_inv, quat)
 
-    def fill(self, configuration: mink.Configuration, jac: np.ndarray, err: np.ndarray) -> None:
-        data = configuration.data
-        pos, ori = self._pos_rows, self._ori_rows
-        mujoco.mj_jacSite(configuration.model, data, None if pos is None else jac[pos],
-                          None if ori is None else jac[ori], self.site_id)
-        if pos is not None:
-            np.subtract(data.site_xpos[self.site_id], self.target_pos, out=err[pos])
-        if ori is not None:
-            mujoco.mju_mat2Quat(self._quat, data.site_xmat[self.site_id])
-            mujoco.mju_mulQuat(self._quat_err, self._quat, self._target_inv)  # R R*^T
-            mujoco.mju_quat2Vel(err[ori], self._quat_err, 1.0)
-
-    def compiled_spec(self) -> tuple[int, int, int]:
-        return self.site_id, int(self._pos_rows is not None), int(self._ori_rows is not None)
-
     def share_targets(self, position: np.ndarray, orientation: np.ndarray, joints: np.ndarray) -> None:
         position[:] = self.target_pos
         orientation[:] = self._target_inv
         self.target_pos, self._target_inv = position, orientation
+
+    def targets(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self.target_pos, self._target_inv, np.zeros(0)
 
 
 class PostureTask(RowTask):
@@ -268,7 +269,7 @@ class PostureTask(RowTask):
                and (self.joints is None or names[j] in self.joints)]
         self._qadr = model.jnt_qposadr[ids]
         RowTask.__init__(self, self.name, np.full(len(ids), self._cost_value), self._gain)
-        self._allocate(model, len(ids), np.arange(len(ids)))
+        self._declare(model, len(ids), np.arange(len(ids)))
         self.selection = np.zeros((len(ids), model.nv))  # the constant Jacobian rows
         self.selection[np.arange(len(ids)), model.jnt_dofadr[ids]] = 1.0
         self.target_q = np.zeros(len(ids))
@@ -281,10 +282,9 @@ class PostureTask(RowTask):
     def reset(self, configuration: mink.Configuration) -> None:
         self.target_q[:] = configuration.data.qpos[self._qadr]
 
-    def fill(self, configuration: mink.Configuration, jac: np.ndarray, err: np.ndarray) -> None:
-        jac[:] = self.selection
-        np.subtract(configuration.data.qpos[self._qadr], self.target_q, out=err)
-
     def share_targets(self, position: np.ndarray, orientation: np.ndarray, joints: np.ndarray) -> None:
         joints[:] = self.target_q
         self.target_q = joints
+
+    def targets(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return np.zeros(3), np.zeros(4), self.target_q

@@ -5,6 +5,7 @@
 # the spare motion, the posture drifts with the path and F jumps by ~10 % for 5 mm of CoM-X
 # weight (see the README). Bare S1: controller=hqp_s1.
 _target_: bench.controller.controller.HQPController
+hierarchy: cascade       # the strict levels' solver: cascade (one QP per level through solver=) or daqp (DAQP's native hierarchy)
 stack: (l_foot + r_foot + head + waist) / (l_hand + r_hand + com) / posture
 dt: 0.01                 # s, control period (100 Hz, as the lab's QP loop)
 velocity_limit: 3.0      # rad/s; the URDF's 100 rad/s is a placeholder

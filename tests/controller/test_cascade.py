@@ -15,11 +15,11 @@ import qpsolvers
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
-from bench.controller.bench_solvers import make_problem
 from bench.controller.cascade import ACTIVE_SET, CLOSED_FORM, FALLBACK, QP, SKIPPED, Cascade, QPError
 from bench.controller.cascade import weighted_sum
 from bench.controller.qp import DaqpSolver, QpsolversSolver
 from bench.errors import BenchError
+from .problems import make_problem
 
 SOLVERS = ["daqp", "quadprog", "proxqp", "clarabel", "osqp"]
 CONF = Path(__file__).resolve().parents[2] / "conf" / "solver"
@@ -95,8 +95,8 @@ def test_level1_kept_and_level2_optimal(name):
     cascade = Cascade(12, solver(name))
     for seed in SEEDS:
         levels, cons = problem(seed)
-        x1 = cascade.solve(levels[:1], **cons)
-        x12 = cascade.solve(levels, **cons)
+        x1 = cascade.solve_arrays(levels[:1], **cons)
+        x12 = cascade.solve_arrays(levels, **cons)
         assert n_active(x12, cons) >= 1, "the test needs active constraints"
         # (a) adding level 2 leaves level 1's residual at its optimum, = the plain level-1 QP
         assert residual(levels[0], x12) == pytest.approx(residual(levels[0], x1), abs=1e-6)
@@ -117,8 +117,8 @@ def test_rank_deficient_levels(name):
     cascade = Cascade(12, solver(name))
     for seed in SEEDS:
         levels, cons = problem(seed, m1=5, rank1=3)
-        x1 = cascade.solve(levels[:1], **cons)
-        x12 = cascade.solve(levels, **cons)
+        x1 = cascade.solve_arrays(levels[:1], **cons)
+        x12 = cascade.solve_arrays(levels, **cons)
         assert residual(levels[0], x12) == pytest.approx(residual(levels[0], x1), abs=1e-6)
         assert residual(levels[0], x1) == pytest.approx(
             residual(levels[0], brute_force(levels[:1], cons)), abs=1e-6
@@ -134,8 +134,8 @@ def test_three_levels_each_kept():
     levels, cons = problem(0, m1=3, m2=4)
     rng = np.random.default_rng(7)
     levels.append((rng.standard_normal((6, 12)), rng.standard_normal(6)))
-    x12 = cascade.solve(levels[:2], **cons)
-    x123 = cascade.solve(levels, **cons)
+    x12 = cascade.solve_arrays(levels[:2], **cons)
+    x123 = cascade.solve_arrays(levels, **cons)
     for level in levels[:2]:
         assert residual(level, x123) == pytest.approx(residual(level, x12), abs=1e-6)
     best = brute_force(levels, cons, x_keep=x12)
@@ -147,17 +147,17 @@ def test_empty_null_space_skips_lower_levels():
     rng = np.random.default_rng(3)
     full = (rng.standard_normal((12, 12)), rng.standard_normal(12))
     other = (rng.standard_normal((3, 12)), rng.standard_normal(3))
-    x = cascade.solve([full, other])
+    x = cascade.solve_arrays([full, other])
     assert cascade.last_paths == (CLOSED_FORM, SKIPPED)
-    np.testing.assert_allclose(x, cascade.solve([full]), atol=0)
+    np.testing.assert_allclose(x, cascade.solve_arrays([full]), atol=0)
 
 
 def test_level_without_rows_is_skipped():
     cascade = Cascade(12, solver("daqp"))
     levels, cons = problem(1)
-    x = cascade.solve([(np.zeros((0, 12)), np.zeros(0)), *levels], **cons)
+    x = cascade.solve_arrays([(np.zeros((0, 12)), np.zeros(0)), *levels], **cons)
     assert cascade.last_paths[0] == SKIPPED
-    np.testing.assert_allclose(x, cascade.solve(levels, **cons), atol=1e-12)
+    np.testing.assert_allclose(x, cascade.solve_arrays(levels, **cons), atol=1e-12)
 
 
 # -- closed-form fast path --------------------------------------------------------------------
@@ -169,13 +169,13 @@ def test_closed_form_equals_qp(name):
     fast, slow = Cascade(12, solver(name)), Cascade(12, solver(name), closed_form=False)
     levels, cons = problem(2, bound=100.0)
     cons["h"] = np.array([100.0, np.inf])
-    x_fast, x_slow = fast.solve(levels, **cons), slow.solve(levels, **cons)
+    x_fast, x_slow = fast.solve_arrays(levels, **cons), slow.solve_arrays(levels, **cons)
     assert fast.last_paths == (CLOSED_FORM, CLOSED_FORM) and slow.last_paths == (QP, QP)
     np.testing.assert_allclose(x_fast, x_slow, atol=1e-6)
 
     levels, lb, ub = make_problem(0, n_active=4)  # iCub size; the bounds bind at level 2
     fast, slow = Cascade(38, solver(name)), Cascade(38, solver(name), closed_form=False)
-    x_fast, x_slow = fast.solve(levels, lb=lb, ub=ub), slow.solve(levels, lb=lb, ub=ub)
+    x_fast, x_slow = fast.solve_arrays(levels, lb=lb, ub=ub), slow.solve_arrays(levels, lb=lb, ub=ub)
     assert fast.last_paths == (CLOSED_FORM, QP)
     np.testing.assert_allclose(x_fast, x_slow, atol=1e-6)
 
@@ -184,7 +184,7 @@ def test_closed_form_equals_qp(name):
 def test_unconstrained_qp_equals_closed_form(name):
     levels, _ = problem(0)
     fast, slow = Cascade(12, solver(name)), Cascade(12, solver(name), closed_form=False)
-    np.testing.assert_allclose(slow.solve(levels), fast.solve(levels), atol=1e-6)
+    np.testing.assert_allclose(slow.solve_arrays(levels), fast.solve_arrays(levels), atol=1e-6)
     assert slow.last_paths == (QP, QP)
 
 
@@ -200,9 +200,9 @@ def test_solvers_agree():
         cases.append((38, levels, dict(lb=lb, ub=ub)))
     cascades = {(name, n): Cascade(n, solver(name)) for name in SOLVERS for n in (12, 38)}
     for n, levels, cons in cases:
-        reference = cascades["daqp", n].solve(levels, **cons)
+        reference = cascades["daqp", n].solve_arrays(levels, **cons)
         for name in SOLVERS[1:]:
-            x = cascades[name, n].solve(levels, **cons)
+            x = cascades[name, n].solve_arrays(levels, **cons)
             np.testing.assert_allclose(x, reference, atol=1e-5, err_msg=name)
 
 
@@ -214,9 +214,9 @@ def test_pinned_lower_level(name):
     reference, cascade = Cascade(12, solver("daqp")), Cascade(12, solver(name))
     for seed in SEEDS:
         levels, cons = problem(seed, m1=8, m2=6, bound=0.05)
-        x = cascade.solve(levels, **cons)
+        x = cascade.solve_arrays(levels, **cons)
         assert cascade.last_paths[1] in (QP, ACTIVE_SET, CLOSED_FORM)
-        np.testing.assert_allclose(x, reference.solve(levels, **cons), atol=1e-6)
+        np.testing.assert_allclose(x, reference.solve_arrays(levels, **cons), atol=1e-6)
 
 
 def test_backend_failure_recovered_by_active_set():
@@ -228,7 +228,7 @@ def test_backend_failure_recovered_by_active_set():
     for seed in SEEDS:
         levels, cons = problem(seed)
         np.testing.assert_allclose(
-            cascade.solve(levels, **cons), reference.solve(levels, **cons), atol=1e-9
+            cascade.solve_arrays(levels, **cons), reference.solve_arrays(levels, **cons), atol=1e-9
         )
         assert cascade.last_paths == (ACTIVE_SET, ACTIVE_SET)
     levels, cons = problem(2, bound=100.0)  # level 1 in closed form, level 2 needs the QP
@@ -236,7 +236,7 @@ def test_backend_failure_recovered_by_active_set():
     levels[1][1][:] *= 1e3
     strict = Cascade(12, stalling, active_set_iter=0)
     with pytest.raises(QPError, match="'osqp' found no solution at level 2"):
-        strict.solve(levels, **cons)
+        strict.solve_arrays(levels, **cons)
 
 
 def test_backend_failure_goes_to_the_fallback_solver():
@@ -248,11 +248,11 @@ def test_backend_failure_goes_to_the_fallback_solver():
     cascade = Cascade(12, stalling, closed_form=False, fallback=DaqpSolver(primal_tol=1e-9))
     for i, seed in enumerate(SEEDS, start=1):
         levels, cons = problem(seed)
-        assert np.array_equal(cascade.solve(levels, **cons), reference.solve(levels, **cons))
+        assert np.array_equal(cascade.solve_arrays(levels, **cons), reference.solve_arrays(levels, **cons))
         assert cascade.last_paths == (FALLBACK, FALLBACK) and cascade.fallbacks == 2 * i
     both_stall = Cascade(12, stalling, closed_form=False, fallback=stalling)
     levels, cons = problem(SEEDS[0])
-    np.testing.assert_allclose(both_stall.solve(levels, **cons), reference.solve(levels, **cons), atol=1e-9)
+    np.testing.assert_allclose(both_stall.solve_arrays(levels, **cons), reference.solve_arrays(levels, **cons), atol=1e-9)
     assert both_stall.last_paths == (ACTIVE_SET, ACTIVE_SET) and both_stall.fallbacks == 0
 
 
@@ -264,7 +264,7 @@ def test_infeasible_constraints_raise(name, closed_form):
     G = np.zeros((2, 12))
     G[0, 3], G[1, 3] = 1.0, -1.0
     with pytest.raises(QPError) as info:
-        Cascade(12, solver(name), closed_form=closed_form).solve(levels, G, np.array([-1.0, -1.0]))
+        Cascade(12, solver(name), closed_form=closed_form).solve_arrays(levels, G, np.array([-1.0, -1.0]))
     message = str(info.value)
     assert repr(name) in message and "level 1" in message and "\n" not in message
 
@@ -349,8 +349,8 @@ def test_weighted_sum_is_the_weighted_objective():
 def test_bad_shapes_are_bench_errors():
     cascade = Cascade(4, solver("daqp"))
     with pytest.raises(BenchError, match="level 1"):
-        cascade.solve([(np.zeros((2, 3)), np.zeros(2))])
+        cascade.solve_arrays([(np.zeros((2, 3)), np.zeros(2))])
     with pytest.raises(BenchError, match="G and h"):
-        cascade.solve([(np.eye(4), np.zeros(4))], G=np.eye(4))
+        cascade.solve_arrays([(np.eye(4), np.zeros(4))], G=np.eye(4))
     with pytest.raises(BenchError, match="regularization"):
         Cascade(4, solver("daqp"), regularization=0.0)

@@ -129,10 +129,10 @@ def test_cascade_with_untouched_columns_keeps_level_one(seed):
     C, e, _ = box(n)
     lb, ub = np.r_[-np.inf, -np.inf, np.full(n - 2, -0.3)], np.r_[np.inf, np.inf, np.full(n - 2, 0.3)]
     cascade = Cascade(n, DaqpSolver(), regularization=EPS)
-    x1 = cascade.solve([(A1, b1)], lb=lb, ub=ub)
+    x1 = cascade.solve_arrays([(A1, b1)], lb=lb, ub=ub)
     ref = qpsolvers.solve_qp(A1.T @ A1 + EPS * np.eye(n), -A1.T @ b1, C, e, solver="daqp")
     assert np.abs(x1 - ref).max() < 1e-6
-    x12 = cascade.solve([(A1, b1), (A2, b2)], lb=lb, ub=ub)
+    x12 = cascade.solve_arrays([(A1, b1), (A2, b2)], lb=lb, ub=ub)
     assert np.abs(A1 @ x12 - A1 @ x1).max() < 1e-6  # level 1's task value is kept
     assert np.all(C @ x12 <= e + 1e-9)
 
@@ -151,31 +151,38 @@ def test_a_non_finite_level_is_a_bench_error_naming_it(level, bad):
         broken = [(A.copy(), b.copy()) for A, b in levels]
         broken[level - 1][which].flat[2] = bad
         with pytest.raises(BenchError, match=f"cascade level {level}: A and b must be finite"):
-            Cascade(n, DaqpSolver(), regularization=EPS).solve(broken)
+            Cascade(n, DaqpSolver(), regularization=EPS).solve_arrays(broken)
 
 
 @pytest.mark.parametrize("bound", [10.0, 0.3, 0.05])  # no bound active; some; many (QPs)
 @pytest.mark.parametrize("seed", range(3))
 def test_stacked_run_is_the_level_by_level_cascade(seed, bound):
-    """`Cascade.solve_stacked` (the closed-form levels in one compiled call, `run_levels`)
-    against the levels one at a time (`Cascade._level`, as `bench.controller.daqp_hqp` calls
-    them): the same x bit for bit and the same paths, with an empty level and a level left no
-    free direction among them; the cached QP Hessian is still I afterwards."""
+    """`Cascade.solve` (the closed-form levels in one compiled call, `run_levels`) against the
+    levels one at a time (`level_setup`, the closed form or the cascade's QP, `advance`): the same
+    x bit for bit and the same paths, with an empty level and a level left no free direction
+    among them; the cached QP Hessian is still I afterwards."""
+    from bench.controller.hierarchy import constraint_rows
+
     rng = np.random.default_rng(seed)
     n = 15
     levels = [sparse_level(rng), (np.zeros((0, n)), np.zeros(0)), sparse_level(rng, m=4, zero_cols=()),
               (rng.standard_normal((9, n)), rng.standard_normal(9)), (rng.standard_normal((3, n)), np.ones(3))]
     lb, ub = np.r_[-np.inf, -np.inf, np.full(n - 2, -bound)], np.r_[np.inf, np.inf, np.full(n - 2, bound)]
     cascade = Cascade(n, DaqpSolver(primal_tol=1e-9), regularization=EPS)
-    x = cascade.solve(levels, lb=lb, ub=ub)
+    x = cascade.solve_arrays(levels, lb=lb, ub=ub)
     paths = cascade.last_paths
-    rows = cascade._constraint_rows(None, None, lb, ub)
-    x_ref, N, ref_paths = np.zeros(n), None, []
+    rows = constraint_rows(n, lb=lb, ub=ub)
+    x_ref, N, first, ref_paths = np.zeros(n), np.zeros((n, 0)), True, []
     for k, (A, b) in enumerate(levels, start=1):
-        if A.shape[0] == 0 or (N is not None and N.shape[1] == 0):
+        if A.shape[0] == 0 or (not first and N.shape[1] == 0):
             ref_paths.append("skipped")
             continue
-        x_ref, N, path = cascade._level(k, A, b, x_ref, N, rows, last=k == len(levels))
+        last = k == len(levels)
+        B, d, q, Cu, lo, hi, rank, feasible, _ = level_setup(
+            np.ascontiguousarray(A), b, x_ref, N, first, last, *rows, EPS, cascade.rank_tol, cascade.feasibility_tol)
+        u, path = (-q, "closed-form") if feasible else cascade._qp(k, q, Cu, lo, hi, first)
+        x_ref, N = advance(x_ref, B, d, u, B.shape[1] if last else rank)
+        first = False
         ref_paths.append(path)
     assert np.array_equal(x, x_ref) and paths == tuple(ref_paths)
     assert paths[1] == paths[4] == "skipped"  # empty; no free direction left after level 4

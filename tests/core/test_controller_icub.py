@@ -6,6 +6,8 @@ from hydra.utils import instantiate
 
 from bench.config import load_config
 from bench.controller.cascade import Cascade
+from bench.controller.rows import COM, FRAME, POSITION, PYTHON
+from bench.controller.tasks import FrameTask, PythonTask
 from bench.pipeline import build
 
 SOLVERS = ["daqp", "quadprog", "proxqp", "clarabel", "osqp"]
@@ -45,8 +47,8 @@ def test_level_two_never_degrades_level_one(mid_squat, name):
     levels, G, h, nv = mid_squat
     solver = instantiate(load_config([f"solver={name}"]).solver)
     cascade = Cascade(nv, solver, regularization=1e-6, closed_form=False)
-    x1 = cascade.solve(levels[:1], G=G, h=h)
-    x12 = cascade.solve(levels[:2], G=G, h=h)
+    x1 = cascade.solve_arrays(levels[:1], G=G, h=h)
+    x12 = cascade.solve_arrays(levels[:2], G=G, h=h)
     (A1, b1), (A2, b2) = levels[:2]
     r1_alone = np.linalg.norm(A1 @ x1 - b1)
     r1_both = np.linalg.norm(A1 @ x12 - b1)
@@ -55,7 +57,7 @@ def test_level_two_never_degrades_level_one(mid_squat, name):
     # level 2 is better served by the two-level solution than by level 1's alone
     assert np.linalg.norm(A2 @ x12 - b2) <= np.linalg.norm(A2 @ x1 - b2) + 1e-9
     # and the posture level below S1 leaves both S1 levels where they were
-    x123 = cascade.solve(levels, G=G, h=h)
+    x123 = cascade.solve_arrays(levels, G=G, h=h)
     assert np.linalg.norm(A1 @ x123 - b1) == pytest.approx(r1_alone, abs=1e-6)
     assert np.linalg.norm(A2 @ x123 - b2) == pytest.approx(np.linalg.norm(A2 @ x12 - b2), abs=1e-6)
 
@@ -87,61 +89,170 @@ def test_level_rows_are_each_tasks_mink_residual(problem_r1):
 
 
 
-def test_compiled_task_rows_are_the_tasks_own_fills():
-    """The built-in tasks' rows from the compiled kernel (MuJoCo's C functions called from
-    numba) are the Python fills' bit for bit, at every 25th control step of a roll-out whose
-    targets move (hands, CoM, waist) and whose limits bind; a stack with a task the kernel does
-    not know keeps the Python path."""
-    from bench.controller import task_kernels
+def _mujoco_rows(ctl, task):
+    """One task's source rows from MuJoCo's own functions (the Python bindings)."""
+    import mujoco
 
+    m, d = ctl.model, ctl.configuration.data
+    jac, err = np.zeros((task.n_source, m.nv)), np.zeros(task.n_source)
+    if task.kind == POSITION:
+        mujoco.mj_jacSite(m, d, jac, None, task.site_id)
+        err[:] = d.site_xpos[task.site_id] - task.target
+    elif task.kind == COM:
+        mujoco.mj_jacSubtreeCom(m, d, jac, 1)
+        err[:] = d.subtree_com[1] - task.target
+    elif task.kind == FRAME:
+        pos, ori = task.holds
+        mujoco.mj_jacSite(m, d, jac[:3] if pos else None, jac[3 * pos:] if ori else None, task.site_id)
+        if pos:
+            err[:3] = d.site_xpos[task.site_id] - task.target_pos
+        if ori:
+            quat, qerr = np.zeros(4), np.zeros(4)
+            mujoco.mju_mat2Quat(quat, d.site_xmat[task.site_id])
+            mujoco.mju_mulQuat(qerr, quat, task._target_inv)
+            mujoco.mju_quat2Vel(err[3 * pos:], qerr, 1.0)
+    else:
+        jac[:] = task.selection
+        err[:] = d.qpos[task.joint_qpos] - task.target_q
+    return jac, err
+
+
+def test_task_rows_are_mujocos_own_bit_for_bit():
+    """The evaluator's rows (its numba port of mj_jac, mj_jacSubtreeCom and the quaternion
+    functions, over MjData's public arrays) equal MuJoCo's own functions bit for bit, for every
+    task of the stack at every 25th control step of a roll-out whose targets move (hands, CoM,
+    waist) and whose limits bind."""
     problem = build(load_config(["init=r1"]))[0]
     ctl = problem.rollout.controller
-    compiled = ctl._task_rows
-    assert compiled is not None and task_kernels.supported(ctl.tasks)
     refs = problem.references(problem.x0)
     ctl.reset(problem.robot.qpos0)
     n = len(next(iter(refs.values()))) - 1
+    starts = np.cumsum([0] + [t.n_source for t in ctl.tasks])
     for k in range(1, n + 1):
         if k % 25 == 0:
             for task in ctl.tasks:
                 task.track(refs, k)
-            rows = {}
-            for name, table in (("compiled", compiled), ("python", None)):
-                ctl._task_rows = table
-                rows[name] = [(A.copy(), b.copy()) for A, b in ctl.level_rows()]
-            ctl._task_rows = compiled
-            for (A, b), (A_py, b_py) in zip(rows["compiled"], rows["python"]):
-                assert np.array_equal(A, A_py) and np.array_equal(b, b_py), k
+            ctl.level_rows()
+            for task, s in zip(ctl.tasks, starts):
+                jac, err = _mujoco_rows(ctl, task)
+                assert np.array_equal(ctl._src_jac[s:s + task.n_source], jac), (k, task.name)
+                assert np.array_equal(ctl._src_err[s:s + task.n_source], err), (k, task.name)
         ctl.step(refs, k)
 
-    class Foreign:  # a user's task, without a compiled kind
-        kind = None
 
-    assert not task_kernels.supported([*ctl.tasks, Foreign()])
+_ROWS_AT_STATES = """
+import sys, numpy as np
+from bench.config import load_config
+from bench.pipeline import build
+problem = build(load_config(["init=r1"]))[0]
+ctl = problem.rollout.controller
+states, out = sys.argv[1], sys.argv[2]
+if states == "-":  # along a roll-out: keep the states (configuration, targets) and the rows
+    refs = problem.references(problem.x0)
+    ctl.reset(problem.robot.qpos0)
+    saved = {}
+    for k in range(1, 201):
+        if k % 50 == 0:
+            for task in ctl.tasks:
+                task.track(refs, k)
+            ctl.level_rows()
+            saved.update({f"q{k}": ctl.configuration.data.qpos.copy(), f"A{k}": ctl._A.copy(), f"b{k}": ctl._b.copy(),
+                          **{f"t{k}_{i}": a.copy() for i, a in enumerate(ctl._rows[5:11])}})
+        ctl.step(refs, k)
+else:  # the rows at those states
+    ctl.reset(problem.robot.qpos0)
+    given, saved = np.load(states), {}
+    for k in (50, 100, 150, 200):
+        ctl.configuration.update(given[f"q{k}"])
+        for i, a in enumerate(ctl._rows[5:11]):
+            a[...] = given[f"t{k}_{i}"]
+        ctl.level_rows()
+        saved.update({f"A{k}": ctl._A.copy(), f"b{k}": ctl._b.copy()})
+np.savez(out, **saved)
+"""
 
 
-def test_compiled_integration_is_minks(problem_r1):
-    """The compiled integrate-and-update (mj_integratePos, mj_kinematics, mj_comPos from numba)
-    gives mink's integrate_inplace bit for bit: configuration, frames and centres of mass."""
-    from bench.controller import mujoco_c
+def test_compiled_rows_are_their_plain_python_form(tmp_path):
+    """The same source run as Python (NUMBA_DISABLE_JIT=1, a fresh process) gives the compiled
+    evaluator's rows bit for bit, at four states of a roll-out (configuration and targets)."""
+    import os
+    import subprocess
+    import sys
 
-    ctl = controller_at(problem_r1, 80)
-    assert ctl._compiled_integrate
-    dq = ctl.solve()
-    data = ctl.configuration.data
-    start = data.qpos.copy()
-    results = []
-    for compiled in (True, False):
-        data.qpos[:] = start
-        ctl.configuration.update()
-        if compiled:
-            mujoco_c.integrate_and_update(*ctl._addresses, ctl._qpos, dq / ctl.dt, ctl.dt)
-        else:
-            ctl.configuration.integrate_inplace(dq / ctl.dt, ctl.dt)
-        results.append((data.qpos.copy(), data.site_xpos.copy(), data.subtree_com.copy()))
-    for a, b in zip(*results):
-        assert np.array_equal(a, b)
-    assert not np.array_equal(results[0][0], start)  # it moved
+    compiled, python = tmp_path / "compiled.npz", tmp_path / "python.npz"
+    for states, out, jit_off in (("-", compiled, "0"), (str(compiled), python, "1")):
+        proc = subprocess.run([sys.executable, "-c", _ROWS_AT_STATES, states, str(out)],
+                              env=dict(os.environ, NUMBA_DISABLE_JIT=jit_off), capture_output=True, text=True,
+                              timeout=600)
+        assert proc.returncode == 0, proc.stderr
+    a, b = np.load(compiled), np.load(python)
+    assert sorted(b.files) == [f"{x}{k}" for x in "Ab" for k in (100, 150, 200, 50)]
+    for key in b.files:
+        assert np.array_equal(a[key], b[key]), key
+
+
+class HandPositionInPython(PythonTask):
+    """A user's task: the right palm's position, written with MuJoCo's Python functions."""
+
+    def __init__(self, name: str, frame: str, cost: float = 1.0, gain: float = 1.0):
+        self.frame = frame
+        super().__init__(name, np.full(3, cost), gain)
+
+    def bind(self, model, sites):
+        self.site_id = self._bind_site(model, sites)
+        self._declare(model, 3, np.arange(3))
+        self.target = np.zeros(3)
+
+    def reset(self, configuration):
+        self.target[:] = configuration.data.site_xpos[self.site_id]
+
+    def fill(self, configuration, jac, err):
+        import mujoco
+
+        mujoco.mj_jacSite(configuration.model, configuration.data, jac, None, self.site_id)
+        err[:] = configuration.data.site_xpos[self.site_id] - self.target
+
+
+def test_a_python_task_runs_beside_the_compiled_rows():
+    """A PythonTask (the adapter for a user's own task) fills its rows in Python while the
+    built-in tasks stay compiled: its rows equal the built-in position task's on the same frame."""
+    task = {"_target_": f"{__name__}.HandPositionInPython", "frame": "r_hand"}
+    problem = build(load_config(["init=r1", f"+controller.tasks.mine={task}".replace("'", ""),
+                                 "controller.stack='(l_foot + r_foot + head + waist) / (l_hand + r_hand + com) / mine'"]))[0]
+    ctl = controller_at(problem, 40)
+    levels = [(A.copy(), b.copy()) for A, b in ctl.level_rows()]
+    mine = ctl.levels[2][0]
+    assert mine.kind == PYTHON and all(t.kind != PYTHON for t in ctl.tasks if t is not mine)
+    r_hand = next(t for t in ctl.levels[1] if t.name == "r_hand")
+    start = sum(t.n_source for t in ctl.tasks[:ctl.tasks.index(r_hand)])
+    A3, b3 = levels[2]
+    expected = ctl._src_jac[start:start + 3].copy()
+    expected[:, ctl._held] = 0.0  # the wrists are held: their columns are zero in every level
+    np.testing.assert_array_equal(A3, expected)  # cost 1, the same palm
+    assert np.isfinite(problem.simulate(problem.x0).evaluation.f)
+
+
+class HandOrientation(FrameTask):
+    """A new task, one class: the right palm's orientation held (a frame's orientation rows)."""
+
+    def __init__(self, name: str, frame: str = "r_hand", cost: float = 1.0, gain: float = 1.0):
+        super().__init__(name, frame, cost=cost, position_cost=0.0, orientation_cost=cost, gain=gain)
+
+
+def test_a_new_task_is_one_class_and_one_yaml_line_and_runs_compiled():
+    task = {"_target_": f"{__name__}.HandOrientation"}
+    problem = build(load_config(["init=r1", f"+controller.tasks.r_hand_orientation={task}".replace("'", ""),
+                                 "controller.stack='(l_foot + r_foot + head + waist) / (l_hand + r_hand + com) / "
+                                 "r_hand_orientation / posture'"]))[0]
+    ctl = controller_at(problem, 60)
+    task = ctl.levels[2][0]
+    assert task.kind == FRAME and task.holds == (0, 1) and not any(t.kind == PYTHON for t in ctl.tasks)
+    ctl.level_rows()
+    start = sum(t.n_source for t in ctl.tasks[:ctl.tasks.index(task)])
+    jac, err = _mujoco_rows(ctl, task)
+    assert np.array_equal(ctl._src_jac[start:start + 3], jac) and np.array_equal(ctl._src_err[start:start + 3], err)
+    outcome = problem.simulate(problem.x0)
+    assert outcome.record.failure is None and np.isfinite(outcome.evaluation.f)
 
 
 def test_a_fragile_backend_finishes_the_roll_out_through_the_fallback():

@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from bench import perf
+from bench.perf import benchmark as perf
 
 FIELDS = ("rollout_wall_s", "physics_floor_s", "ratio", "overhead_us_per_control_step", "breakdown_s", "solvers",
           "peer", "rollouts_per_s", "projected_full_table2_h", "projected_full_table2_h_with_falls", "far_points",

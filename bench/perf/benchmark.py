@@ -3,14 +3,16 @@
     python -m bench.perf [repeats=5] [init=all] [samples=60] [grid_rollouts=8] [other Hydra overrides]
 
 - `rollout_wall_s`: median over `repeats` roll-outs of the configured stack on `init`.
-- `physics_floor_s`: the same roll-out's physics alone: the same number of `mj_step` calls on
-  the same model, in the same process, replaying the recorded actuator controls (the box's
-  mass added at the same step). Roll-out and floor are interleaved so that machine noise hits
-  both alike; `ratio` = rollout_wall_s / physics_floor_s.
+- `physics_floor_s`: the same roll-out's physics alone: its own loop (`Rollout.run`) replaying
+  the recorded joint references without the controller, only the `mj_step` calls timed (the
+  box's mass added at the same step). Roll-out and floor are interleaved so that machine noise
+  hits both alike; `ratio` = rollout_wall_s / physics_floor_s.
 - `breakdown_s`: seconds per roll-out in physics, kinematics and Jacobians (tasks and
-  integration), QP, and bookkeeping (the rest), from the controller's stage timers.
-- `solvers`: each qpsolvers backend on the cascade problems of `samples` control steps of the
-  roll-out: median time per control step and largest deviation of dq from daqp's.
+  integration), QP (with the limits' bounds), and bookkeeping (the rest), from a
+  `bench.perf.profile.StageTimer` attached to another roll-out in the same rounds.
+- `solvers`: each QP backend of the cascade, and DAQP's native hierarchy, on the hierarchy
+  problems of `samples` control steps of the roll-out: median time per control step and
+  largest deviation of dq from the cascade with daqp.
 - `solver_rollouts`: one whole roll-out of the start with each backend (F, failure, levels
   re-solved by the controller's fallback solver, wall time): a backend can fail where its own
   trajectory leads, which the table above, sampled along daqp's, does not see.
@@ -45,7 +47,10 @@ from hydra.utils import instantiate
 from joblib import Parallel, delayed
 
 from bench.config import load_config
-from bench.controller.cascade import Cascade, QPError
+from bench.controller.cascade import Cascade
+from bench.controller.daqp_hierarchy import DaqpHierarchy
+from bench.controller.hierarchy import Levels, QPError, Rows
+from bench.perf.profile import StageTimer, StepTimer
 from bench.pipeline import build
 
 SOLVERS = ("daqp", "daqp_qpsolvers", "quadprog", "proxqp", "clarabel", "osqp")
@@ -54,26 +59,31 @@ SOLVERS = ("daqp", "daqp_qpsolvers", "quadprog", "proxqp", "clarabel", "osqp")
 GRID = {"ags": (12, 1, 2000), "cobyla": (12, 1, 500), "ccmaes": (None, 30, 500)}
 
 
-def replay_physics(problem, record) -> float:
-    """Seconds for the bare physics of `record`: reset, then substeps x T `mj_step` calls."""
-    ro = problem.rollout
-    m, d = ro.model, ro.data
-    t0 = time.perf_counter()
-    mujoco.mj_resetData(m, d)
-    m.body_mass[ro.payload_ids] = 0.0
-    d.qpos[:] = problem.robot.qpos0
-    for k, ctrl in enumerate(record.ctrl[:record.n_simulated]):
-        if record.grasp_step is not None and k + 1 == record.grasp_step:
-            m.body_mass[ro.payload_ids] = problem.robot.payload_mass / len(ro.payload_ids)
-        d.ctrl[:] = ctrl
-        for _ in range(ro.substeps):
-            mujoco.mj_step(m, d)
-    return time.perf_counter() - t0
+def physics_floor(problem, record) -> float:
+    """Seconds of bare physics for `record`: the roll-out's own loop replaying its recorded
+    joint references (no controller), timing only the `mj_step` calls."""
+    ctrl = record.ctrl
+    steps = StepTimer().attach()
+    try:
+        problem.rollout.run(record.references, commands=lambda k: ctrl[k])
+    finally:
+        steps.detach()
+    return steps.seconds
+
+
+def breakdown(problem) -> dict[str, float]:
+    """Seconds per stage of one roll-out of the start (a `StageTimer` attached for it)."""
+    timer = StageTimer().attach(problem.rollout)
+    try:
+        problem.simulate(problem.x0)
+    finally:
+        timer.detach()
+    return dict(timer.seconds)
 
 
 def sample_problems(problem, samples: int) -> list:
-    """The controller's state and cascade inputs at `samples` control steps of the start's
-    roll-out: (qpos, levels, lb, ub)."""
+    """The controller's state and hierarchy inputs at `samples` control steps of the start's
+    roll-out: (qpos, levels, rows, k), copies."""
     ctl = problem.rollout.controller
     refs = problem.references(problem.x0)
     n = len(next(iter(refs.values()))) - 1
@@ -84,29 +94,33 @@ def sample_problems(problem, samples: int) -> list:
         if k in keep:
             for task in ctl.tasks:
                 task.track(refs, k)
-            levels = [(A.copy(), b.copy()) for A, b in ctl.level_rows()]
-            lb, ub = ctl.bounds()
-            out.append((ctl.configuration.q.copy(), levels, lb.copy(), ub.copy(), k))
+            ctl.level_rows()
+            ctl.joint_bounds()
+            levels = Levels(*(a.copy() for a in ctl.levels_view))
+            rows = Rows(*(a.copy() for a in ctl.limit_rows))
+            out.append((ctl.configuration.q.copy(), levels, rows, k))
         ctl.step(refs, k)
     return out
 
 
 def solver_table(problem, states: list) -> dict:
-    """Median seconds per cascade solve and largest |dq - dq_daqp| for each solver. The solvers
-    take turns at every sampled state (round robin), so a change of the machine's load hits
-    them all alike instead of whichever ran last."""
+    """Median seconds per control step's hierarchy solve and largest |dq - dq_daqp| for each QP
+    backend of the cascade, and for DAQP's native hierarchy (another algorithm: its deviation is
+    not a backend's error). They take turns at every sampled state (round robin), so a change of
+    the machine's load hits them all alike instead of whichever ran last."""
     nv = problem.rollout.controller.model.nv
     damping = problem.rollout.controller.damping
-    cascades = {name: Cascade(nv, instantiate(load_config([f"solver={name}"]).solver), regularization=damping)
-                for name in SOLVERS}
-    times = {name: [] for name in SOLVERS}
-    sols = {name: [] for name in SOLVERS}
-    failures = dict.fromkeys(SOLVERS, 0)
-    for _, levels, lb, ub, _ in states:
-        for name, cascade in cascades.items():
+    solvers = {name: Cascade(nv, instantiate(load_config([f"solver={name}"]).solver), regularization=damping)
+               for name in SOLVERS}
+    solvers["daqp_hierarchy"] = DaqpHierarchy(nv, regularization=damping)
+    times = {name: [] for name in solvers}
+    sols = {name: [] for name in solvers}
+    failures = dict.fromkeys(solvers, 0)
+    for _, levels, rows, _ in states:
+        for name, solver in solvers.items():
             t0 = time.perf_counter()
             try:
-                x = cascade.solve(levels, lb=lb, ub=ub)
+                x = solver.solve(levels, rows)
             except QPError:
                 failures[name] += 1
                 x = np.full(nv, np.nan)
@@ -114,7 +128,7 @@ def solver_table(problem, states: list) -> dict:
             sols[name].append(x)
     reference = np.array(sols[SOLVERS[0]])
     table = {}
-    for name in SOLVERS:
+    for name in solvers:
         x = np.array(sols[name])
         ok = ~(np.isnan(x).any(axis=1) | np.isnan(reference).any(axis=1))
         table[name] = {"us_per_step": statistics.median(times[name]) * 1e6,
@@ -146,7 +160,7 @@ def peer_row(problem, states: list) -> dict:
     mink_limits = [mink.ConfigurationLimit(ctl.model, gain=ctl.limit_gain, min_distance_from_limits=ctl.position_margin),
                    mink.VelocityLimit(ctl.model, dict(zip(problem.robot.joints, ctl.joint_speeds(problem.robot.joints))))]
     ours, peer = [], []
-    for q, _, _, _, k in states:
+    for q, _, _, k in states:
         ctl.configuration.update(q)
         for task in ctl.tasks:
             task.track(refs, k)
@@ -214,22 +228,19 @@ def main(argv: list[str]) -> int:
     overrides = [f"init={opts['init']}", *overrides]
     problem, _ = build(load_config(overrides))
     problem.simulate(problem.x0)  # warm-up: imports, caches, first-call allocations
-    ctl = problem.rollout.controller
     walls, floors, stages = [], [], []
-    for _ in range(opts["repeats"]):
-        ctl.timings = {}
+    for _ in range(opts["repeats"]):  # interleaved: machine noise hits all three alike
         t0 = time.perf_counter()
         outcome = problem.simulate(problem.x0)
         walls.append(time.perf_counter() - t0)
-        stages.append(ctl.timings)
-        ctl.timings = None
-        floors.append(replay_physics(problem, outcome.record))
+        floors.append(physics_floor(problem, outcome.record))
+        stages.append(breakdown(problem))
     steps = outcome.record.n_simulated
     wall, floor = statistics.median(walls), statistics.median(floors)
-    breakdown = {k: statistics.median(s.get(k, 0.0) for s in stages) for k in ("physics", "tasks", "kinematics", "qp")}
-    breakdown = {"physics": breakdown["physics"], "kinematics_and_jacobians": breakdown["tasks"] + breakdown["kinematics"],
-                 "qp": breakdown["qp"]}
-    breakdown["bookkeeping"] = max(wall - sum(breakdown.values()), 0.0)
+    stage = {k: statistics.median(s.get(k, 0.0) for s in stages) for k in ("physics", "tasks", "bounds", "kinematics", "qp")}
+    parts = {"physics": stage["physics"], "kinematics_and_jacobians": stage["tasks"] + stage["kinematics"],
+             "qp": stage["qp"] + stage["bounds"]}
+    parts["bookkeeping"] = max(wall - sum(parts.values()), 0.0)
     states = sample_problems(problem, opts["samples"])
     tp = throughput(overrides, opts["grid_rollouts"], 0.01)
     far = throughput(overrides, opts["grid_rollouts"], 0.1)
@@ -249,7 +260,7 @@ def main(argv: list[str]) -> int:
         "physics_floor_s": floor,
         "ratio": wall / floor,
         "overhead_us_per_control_step": (wall - floor) / steps * 1e6,
-        "breakdown_s": breakdown,
+        "breakdown_s": parts,
         "solvers": solver_table(problem, states),
         "solver_rollouts": solver_rollouts(overrides),
         "peer": peer_row(problem, states),
@@ -272,7 +283,7 @@ def main(argv: list[str]) -> int:
     print(f"roll-out ({opts['init']}, {steps} control steps): median {wall * 1e3:.0f} ms; bare physics "
           f"{floor * 1e3:.0f} ms; ratio {perf['ratio']:.2f}; overhead {perf['overhead_us_per_control_step']:.0f} us "
           f"per control step (medians of {opts['repeats']}, load {perf['load_average'][0]:.1f})")
-    print("breakdown per roll-out: " + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in breakdown.items()))
+    print("breakdown per roll-out: " + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in parts.items()))
     print("solvers (us per control step, max |dq - daqp|): "
           + ", ".join(f"{k} {v['us_per_step']:.0f} ({float('nan') if v['max_deviation'] is None else v['max_deviation']:.1e}, {v['failures']} failed)"
                        for k, v in perf["solvers"].items()))
@@ -292,5 +303,3 @@ def main(argv: list[str]) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    raise SystemExit(main(sys.argv[1:]))

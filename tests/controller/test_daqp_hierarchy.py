@@ -3,7 +3,7 @@
 DAQP's hierarchy is lexicographic: a level whose damped slack exceeds DAQP's primal_tol is
 refined to its undamped least-squares optimum, so on such levels x differs from
 `Cascade(ε = 1e-6)` by the cascade's own ε-bias (O(ε/σ²)), not by a solver error (see the
-`bench.controller.daqp_hqp` docstring). Hence three kinds of checks:
+`bench.controller.daqp_hierarchy` docstring). Hence three kinds of checks:
 
 - exact agreement (1e-8) where no level conflicts (iCub-sized S1 with free or level-2 bounds);
 - on every family: the invariants of a strict hierarchy to 1e-6 (level 1's residual is level 1
@@ -20,13 +20,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import qpsolvers
-from test_cascade import EPS, brute_force, n_active, problem, residual, rows
+from .test_cascade import EPS, brute_force, n_active, problem, residual, rows
 
-from bench.controller.bench_solvers import make_problem
 from bench.controller.cascade import Cascade, QPError, weighted_sum
-from bench.controller.daqp_hqp import DaqpHierarchy
+from bench.controller.daqp_hierarchy import DaqpHierarchy
 from bench.controller.qp import QpsolversSolver
 from bench.errors import BenchError
+from .problems import make_problem
 
 SEEDS = range(4)
 DATA = Path(__file__).resolve().parent / "data"
@@ -71,7 +71,7 @@ def test_equals_cascade_without_conflicts(active, pick):
     d = DaqpHierarchy(38)
     for seed in SEEDS:
         levels, cons = icub(seed, active, pick)
-        np.testing.assert_allclose(d.solve(levels, **cons), cascade(38).solve(levels, **cons),
+        np.testing.assert_allclose(d.solve_arrays(levels, **cons), cascade(38).solve_arrays(levels, **cons),
                                    atol=1e-8)
 
 
@@ -83,8 +83,8 @@ def test_invariants_and_agreement(family):
     d = DaqpHierarchy(12)
     for seed in SEEDS:
         levels, cons = problem(seed, **FAMILIES[family])
-        x1 = d.solve(levels[:1], **cons)
-        x12 = d.solve(levels, **cons)
+        x1 = d.solve_arrays(levels[:1], **cons)
+        x12 = d.solve_arrays(levels, **cons)
         assert n_active(x12, cons) >= 1, "the test needs active constraints"
         assert residual(levels[0], x12) == pytest.approx(residual(levels[0], x1), abs=1e-6)
         # level 1 solved lexicographically: as good as the damped brute force, not worse
@@ -96,7 +96,7 @@ def test_invariants_and_agreement(family):
         assert residual(levels[1], x12) == pytest.approx(residual(levels[1], best), abs=1e-6)
         C, e = rows(cons)
         assert np.all(C @ x12 <= e + 1e-6)
-        np.testing.assert_allclose(x12, cascade(12).solve(levels, **cons), atol=X_TOL)
+        np.testing.assert_allclose(x12, cascade(12).solve_arrays(levels, **cons), atol=X_TOL)
 
 
 @pytest.mark.parametrize("family", ["rank-deficient", "pinned"])
@@ -107,9 +107,9 @@ def test_conflicting_levels_are_the_cascades_eps_to_zero_limit(family):
     d = DaqpHierarchy(12)
     for seed in SEEDS:
         levels, cons = problem(seed, **FAMILIES[family])
-        x7, x8 = (Cascade(12, QpsolversSolver("daqp"), regularization=eps).solve(levels, **cons)
+        x7, x8 = (Cascade(12, QpsolversSolver("daqp"), regularization=eps).solve_arrays(levels, **cons)
                   for eps in (1e-7, 1e-8))
-        np.testing.assert_allclose(d.solve(levels, **cons), x8 + (x8 - x7) / 9, atol=1e-7)
+        np.testing.assert_allclose(d.solve_arrays(levels, **cons), x8 + (x8 - x7) / 9, atol=1e-7)
 
 
 @pytest.mark.parametrize("active, pick", [(4, 1), (8, 1)])
@@ -117,10 +117,10 @@ def test_icub_bounds_active_at_level1(active, pick):
     d = DaqpHierarchy(38)
     for seed in range(2):
         levels, cons = icub(seed, active, pick)
-        x1, x12 = d.solve(levels[:1], **cons), d.solve(levels, **cons)
+        x1, x12 = d.solve_arrays(levels[:1], **cons), d.solve_arrays(levels, **cons)
         assert residual(levels[0], x12) == pytest.approx(residual(levels[0], x1), abs=1e-6)
         assert box_ok(x12, cons, 1e-6)
-        np.testing.assert_allclose(x12, cascade(38).solve(levels, **cons), atol=X_TOL)
+        np.testing.assert_allclose(x12, cascade(38).solve_arrays(levels, **cons), atol=X_TOL)
 
 
 def test_three_levels_each_kept():
@@ -128,13 +128,13 @@ def test_three_levels_each_kept():
     levels, cons = problem(0, m1=3, m2=4)
     rng = np.random.default_rng(7)
     levels.append((rng.standard_normal((6, 12)), rng.standard_normal(6)))
-    x12 = d.solve(levels[:2], **cons)
-    x123 = d.solve(levels, **cons)
+    x12 = d.solve_arrays(levels[:2], **cons)
+    x123 = d.solve_arrays(levels, **cons)
     for level in levels[:2]:
         assert residual(level, x123) == pytest.approx(residual(level, x12), abs=1e-6)
     best = brute_force(levels, cons, x_keep=x12)
     assert residual(levels[2], x123) == pytest.approx(residual(levels[2], best), abs=1e-6)
-    np.testing.assert_allclose(x123, cascade(12).solve(levels, **cons), atol=X_TOL)
+    np.testing.assert_allclose(x123, cascade(12).solve_arrays(levels, **cons), atol=X_TOL)
 
 
 @pytest.mark.parametrize("active", [0, 4])
@@ -143,11 +143,11 @@ def test_icub_three_levels_with_posture(active):
     for seed in range(2):
         levels, cons = icub(seed, active, 2)
         levels.append(posture(seed))
-        x12, x123 = d.solve(levels[:2], **cons), d.solve(levels, **cons)
+        x12, x123 = d.solve_arrays(levels[:2], **cons), d.solve_arrays(levels, **cons)
         for level in levels[:2]:
             assert residual(level, x123) == pytest.approx(residual(level, x12), abs=1e-6)
         assert box_ok(x123, cons, 1e-6)
-        np.testing.assert_allclose(x123, cascade(38).solve(levels, **cons), atol=X_TOL)
+        np.testing.assert_allclose(x123, cascade(38).solve_arrays(levels, **cons), atol=X_TOL)
 
 
 # -- DAQP's semantics, pinned -----------------------------------------------------------------
@@ -161,11 +161,11 @@ def test_level_damped_below_primal_tol_undamped_above(eps):
     d = DaqpHierarchy(3, regularization=eps)
     A = np.array([[2.0, 0.0, 0.0]])
     small = 0.01 if eps == 1e-4 else 1.0
-    x = d.solve([(A, np.array([small]))])
+    x = d.solve_arrays([(A, np.array([small]))])
     assert x[0] == pytest.approx(2 * small / (4 + eps), abs=1e-15)
-    np.testing.assert_allclose(x, Cascade(3, QpsolversSolver("daqp"), regularization=eps).solve(
+    np.testing.assert_allclose(x, Cascade(3, QpsolversSolver("daqp"), regularization=eps).solve_arrays(
         [(A, np.array([small]))]), atol=1e-15)
-    x = d.solve([(A, np.array([100.0]))])  # refined until the slack is within primal_tol
+    x = d.solve_arrays([(A, np.array([100.0]))])  # refined until the slack is within primal_tol
     assert abs(2 * x[0] - 100.0) <= 2 * d.primal_tol  # (normalized slack: residual / |a|)
     assert abs(x[0] - 200.0 / (4 + eps)) > 10 * eps  # not the damped 50 - 50 eps / (4 + eps)
 
@@ -175,7 +175,7 @@ def test_lower_level_cannot_degrade_a_refined_level():
     d = DaqpHierarchy(3)
     level1 = (np.array([[1.0, 0, 0], [1.0, 0, 0]]), np.array([1.0, 3.0]))
     level2 = (np.array([[1.0, 0, 0], [0, 1.0, 0]]), np.array([10.0, 4.0]))
-    x = d.solve([level1, level2])
+    x = d.solve_arrays([level1, level2])
     np.testing.assert_allclose(x, [2.0, 4.0, 0.0], atol=1e-9)
 
 
@@ -186,10 +186,10 @@ def test_reused_model_gives_a_fresh_models_answer():
     """Alternating problems of the same shape through one object: no state carried over."""
     d = DaqpHierarchy(12)
     cases = [problem(seed) for seed in SEEDS]
-    first = [d.solve(levels, **cons) for levels, cons in cases]
+    first = [d.solve_arrays(levels, **cons) for levels, cons in cases]
     for (levels, cons), x in zip(cases * 2, first * 2):
-        np.testing.assert_allclose(d.solve(levels, **cons), x, atol=1e-12)
-        np.testing.assert_allclose(DaqpHierarchy(12).solve(levels, **cons), x, atol=1e-12)
+        np.testing.assert_allclose(d.solve_arrays(levels, **cons), x, atol=1e-12)
+        np.testing.assert_allclose(DaqpHierarchy(12).solve_arrays(levels, **cons), x, atol=1e-12)
 
 
 def test_empty_null_space_and_empty_levels():
@@ -197,12 +197,12 @@ def test_empty_null_space_and_empty_levels():
     rng = np.random.default_rng(3)
     full = (rng.standard_normal((12, 12)), rng.standard_normal(12))
     other = (rng.standard_normal((3, 12)), rng.standard_normal(3))
-    np.testing.assert_allclose(d.solve([full, other]), d.solve([full]), atol=1e-9)
+    np.testing.assert_allclose(d.solve_arrays([full, other]), d.solve_arrays([full]), atol=1e-9)
     levels, cons = problem(1)
     empty = (np.zeros((0, 12)), np.zeros(0))
-    np.testing.assert_allclose(d.solve([empty, *levels, empty], **cons), d.solve(levels, **cons),
+    np.testing.assert_allclose(d.solve_arrays([empty, *levels, empty], **cons), d.solve_arrays(levels, **cons),
                                atol=1e-12)
-    assert np.all(d.solve([], **cons) == 0.0)  # 0 is feasible: the least-norm point
+    assert np.all(d.solve_arrays([], **cons) == 0.0)  # 0 is feasible: the least-norm point
 
 
 def test_zero_weight_rows_are_dropped():
@@ -213,7 +213,7 @@ def test_zero_weight_rows_are_dropped():
     (A1, b1), level2 = levels
     rng = np.random.default_rng(1)
     off = weighted_sum([(A1, b1, 1.0), (rng.standard_normal((2, 12)), rng.standard_normal(2), 0.0)])
-    np.testing.assert_allclose(d.solve([off, level2], **cons), d.solve(levels, **cons), atol=1e-9)
+    np.testing.assert_allclose(d.solve_arrays([off, level2], **cons), d.solve_arrays(levels, **cons), atol=1e-9)
 
 
 def test_single_entry_rows_of_G_are_bounds():
@@ -227,16 +227,16 @@ def test_single_entry_rows_of_G_are_bounds():
     h = np.concatenate([2.0 * ub[6:], -lb[6:], 0.9 * ub[6:11]])
     tight = ub.copy()
     tight[6:11] *= 0.9
-    x_box = d.solve(levels, lb=lb, ub=tight)
-    np.testing.assert_allclose(d.solve(levels, G=G, h=h), x_box, atol=1e-12)
-    np.testing.assert_allclose(d.solve(levels, G=G, h=h), cascade(38).solve(levels, G=G, h=h),
+    x_box = d.solve_arrays(levels, lb=lb, ub=tight)
+    np.testing.assert_allclose(d.solve_arrays(levels, G=G, h=h), x_box, atol=1e-12)
+    np.testing.assert_allclose(d.solve_arrays(levels, G=G, h=h), cascade(38).solve_arrays(levels, G=G, h=h),
                                atol=1e-8)
     general = np.random.default_rng(4).standard_normal((1, 38))
     G2, h2 = np.vstack([G, general]), np.r_[h, 0.1]
-    np.testing.assert_allclose(d.solve(levels, G=G2, h=h2),
-                               d.solve(levels, G=general, h=np.array([0.1]), lb=lb, ub=tight),
+    np.testing.assert_allclose(d.solve_arrays(levels, G=G2, h=h2),
+                               d.solve_arrays(levels, G=general, h=np.array([0.1]), lb=lb, ub=tight),
                                atol=1e-12)
-    np.testing.assert_allclose(d.solve(levels, G=-G, h=h), d.solve(levels, lb=-tight, ub=-lb),
+    np.testing.assert_allclose(d.solve_arrays(levels, G=-G, h=h), d.solve_arrays(levels, lb=-tight, ub=-lb),
                                atol=1e-12)  # the cached pattern flipped sign
 
 
@@ -257,23 +257,23 @@ def test_infeasible_hard_constraints_raise(case):
         kwargs = dict(G=np.zeros((1, 12)), h=np.array([-1.0]))
     d = DaqpHierarchy(12)
     with pytest.raises(QPError) as info:
-        d.solve(levels, **kwargs)
+        d.solve_arrays(levels, **kwargs)
     message = str(info.value)
     assert "level 1" in message and "daqp" in message and "\n" not in message
-    x = d.solve(levels, **cons)  # the object stays usable
+    x = d.solve_arrays(levels, **cons)  # the object stays usable
     assert box_ok(x, cons)
 
 
 def test_bad_input_is_a_bench_error():
     d = DaqpHierarchy(4)
     with pytest.raises(BenchError, match="level 1"):
-        d.solve([(np.zeros((2, 3)), np.zeros(2))])
+        d.solve_arrays([(np.zeros((2, 3)), np.zeros(2))])
     with pytest.raises(BenchError, match="level 2"):
-        d.solve([(np.eye(4), np.zeros(4)), (np.eye(4), np.array([0.0, np.nan, 0, 0]))])
+        d.solve_arrays([(np.eye(4), np.zeros(4)), (np.eye(4), np.array([0.0, np.nan, 0, 0]))])
     with pytest.raises(BenchError, match="G and h"):
-        d.solve([(np.eye(4), np.zeros(4))], G=np.eye(4))
+        d.solve_arrays([(np.eye(4), np.zeros(4))], G=np.eye(4))
     with pytest.raises(BenchError, match="lb"):
-        d.solve([(np.eye(4), np.zeros(4))], lb=np.full(4, np.nan))
+        d.solve_arrays([(np.eye(4), np.zeros(4))], lb=np.full(4, np.nan))
     with pytest.raises(BenchError, match="regularization"):
         DaqpHierarchy(4, regularization=0.0)
 
@@ -310,10 +310,10 @@ def box_brute_force(levels, cons, x_keep=None):
 def test_degenerate_vertex_is_recovered():
     levels, cons = degenerate_vertex()
     d = DaqpHierarchy(38)
-    x = d.solve(levels, **cons)
+    x = d.solve_arrays(levels, **cons)
     # pinned: DAQP 0.11.0 fails here at level 3; levels 1-2 stay DAQP's, level 3 is re-solved
     assert (d.last_exitflag, d.last_recovered_level, d.recoveries) == (3, 3, 1)
-    x1, x12 = d.solve(levels[:1], **cons), d.solve(levels[:2], **cons)
+    x1, x12 = d.solve_arrays(levels[:1], **cons), d.solve_arrays(levels[:2], **cons)
     assert d.last_recovered_level == 0 and d.recoveries == 1
     # level 1 kept and optimal
     assert residual(levels[0], x) == pytest.approx(residual(levels[0], x1), abs=1e-9)
@@ -334,7 +334,7 @@ def test_degenerate_vertex_is_recovered():
     # 1-2 (level 2 leaves a direction its residual barely sees: the damped and the refined level 2
     # part there), not because of the recovery.
     c = cascade(38)
-    xc, xc12 = c.solve(levels, **cons), c.solve(levels[:2], **cons)
+    xc, xc12 = c.solve_arrays(levels, **cons), c.solve_arrays(levels[:2], **cons)
     assert residual(levels[0], x) == pytest.approx(residual(levels[0], xc), abs=1e-9)
     assert residual(levels[1], x) == pytest.approx(residual(levels[1], xc), abs=1e-6)
     assert np.abs(x - xc).max() == pytest.approx(np.abs(x12 - xc12).max(), abs=1e-5)
@@ -342,9 +342,9 @@ def test_degenerate_vertex_is_recovered():
     for seed in range(2):
         other, other_cons = icub(seed, 4, 2)
         other.append(posture(seed))
-        np.testing.assert_allclose(d.solve(other, **other_cons),
-                                   DaqpHierarchy(38).solve(other, **other_cons), atol=1e-12)
-    np.testing.assert_allclose(d.solve(levels, **cons), x, atol=1e-12)
+        np.testing.assert_allclose(d.solve_arrays(other, **other_cons),
+                                   DaqpHierarchy(38).solve_arrays(other, **other_cons), atol=1e-12)
+    np.testing.assert_allclose(d.solve_arrays(levels, **cons), x, atol=1e-12)
     assert d.recoveries == 2
 
 
@@ -371,20 +371,20 @@ def test_forced_failure_is_recovered_from_the_solved_levels(k, active):
         levels, cons = icub(seed, active, 2)
         levels.append(posture(seed))
         d = failing_from(DaqpHierarchy(38), k)
-        x = d.solve(levels, **cons)
+        x = d.solve_arrays(levels, **cons)
         assert (d.last_exitflag, d.last_recovered_level, d.recoveries) == (3, k, 1)
-        prefix = DaqpHierarchy(38).solve(levels[: k - 1], **cons)
+        prefix = DaqpHierarchy(38).solve_arrays(levels[: k - 1], **cons)
         for level in levels[: k - 1]:
             assert residual(level, x) == pytest.approx(residual(level, prefix), abs=1e-9)
-        x12 = DaqpHierarchy(38).solve(levels[:2], **cons) if k == 3 else x
+        x12 = DaqpHierarchy(38).solve_arrays(levels[:2], **cons) if k == 3 else x
         best = box_brute_force(levels, cons, x_keep=x12)
         assert residual(levels[2], x) == pytest.approx(residual(levels[2], best), abs=1e-6)
         assert box_ok(x, cons, 1e-9)
-        np.testing.assert_allclose(x, cascade(38).solve(levels, **cons), atol=X_TOL)
+        np.testing.assert_allclose(x, cascade(38).solve_arrays(levels, **cons), atol=X_TOL)
         # the joint limits as rows of G (as mink states them): the same recovery
         eye = np.eye(38)[6:]
         G, h = np.vstack([eye, -eye]), np.concatenate([cons["ub"][6:], -cons["lb"][6:]])
-        np.testing.assert_allclose(failing_from(DaqpHierarchy(38), k).solve(levels, G=G, h=h), x,
+        np.testing.assert_allclose(failing_from(DaqpHierarchy(38), k).solve_arrays(levels, G=G, h=h), x,
                                    atol=1e-8)
 
 
@@ -394,9 +394,9 @@ def test_empty_levels_and_a_failure_at_level_1():
     levels, cons = icub(0, 4, 2)
     empty = (np.zeros((0, 38)), np.zeros(0))
     d = failing_from(DaqpHierarchy(38), 2)
-    x = d.solve([empty, levels[0], empty, levels[1]], **cons)
+    x = d.solve_arrays([empty, levels[0], empty, levels[1]], **cons)
     assert d.last_recovered_level == 4
-    np.testing.assert_allclose(x, failing_from(DaqpHierarchy(38), 2).solve(levels, **cons),
+    np.testing.assert_allclose(x, failing_from(DaqpHierarchy(38), 2).solve_arrays(levels, **cons),
                                atol=1e-12)
     with pytest.raises(QPError, match="level 2 .*exitflag 3"):
-        failing_from(DaqpHierarchy(38), 1).solve([empty, *levels], **cons)
+        failing_from(DaqpHierarchy(38), 1).solve_arrays([empty, *levels], **cons)
