@@ -34,7 +34,25 @@ INF_SAFE_BOX = frozenset({"daqp", "osqp", "proxqp"})
 SPARSE_ONLY = frozenset({"clarabel", "osqp"})
 
 
-class QpsolversSolver:
+Block = np.ndarray | None  # a part of the QP that may be absent
+
+
+class Backend:
+    """The seam's `solve`: checks nothing, drops rows and bounds that bound nothing, and hands
+    the rest to the backend's `_solve` (same arguments)."""
+
+    def solve(self, P: np.ndarray, q: np.ndarray, G: Block = None, h: Block = None, A: Block = None,
+              b: Block = None, lb: Block = None, ub: Block = None, initvals: Block = None) -> np.ndarray | None:
+        """The minimizer (shape (n,)), or None if the backend reports no solution."""
+        G, h, lb, ub = _bounding_only(G, h, lb, ub)
+        return self._solve(P, q, G, h, A, b, lb, ub, initvals)
+
+    def _solve(self, P: np.ndarray, q: np.ndarray, G: Block, h: Block, A: Block, b: Block, lb: Block, ub: Block,
+               initvals: Block) -> np.ndarray | None:  # pragma: no cover - every backend has one
+        raise NotImplementedError
+
+
+class QpsolversSolver(Backend):
     """A `qpsolvers` backend by name; ``options`` go to `qpsolvers.solve_qp` unchanged.
 
     Example: ``QpsolversSolver("osqp", eps_abs=1e-8, eps_rel=1e-8, polishing=True)``.
@@ -54,21 +72,9 @@ class QpsolversSolver:
     def __repr__(self) -> str:
         return f"QpsolversSolver({self.name!r}, **{self.options!r})"
 
-    def solve(
-        self,
-        P: np.ndarray,
-        q: np.ndarray,
-        G: np.ndarray | None = None,
-        h: np.ndarray | None = None,
-        A: np.ndarray | None = None,
-        b: np.ndarray | None = None,
-        lb: np.ndarray | None = None,
-        ub: np.ndarray | None = None,
-        initvals: np.ndarray | None = None,
-    ) -> np.ndarray | None:
-        """The minimizer (shape (n,)), or None if the backend reports no solution."""
+    def _solve(self, P: np.ndarray, q: np.ndarray, G: Block, h: Block, A: Block, b: Block, lb: Block, ub: Block,
+               initvals: Block) -> np.ndarray | None:
         n = q.shape[0]
-        G, h, lb, ub = _bounding_only(G, h, lb, ub)
         if not self._native_box and (lb is not None or ub is not None):
             G, h = _box_as_rows(G, h, lb, ub, n)
             lb = ub = None
@@ -87,7 +93,7 @@ class QpsolversSolver:
         return x
 
 
-class DaqpSolver:
+class DaqpSolver(Backend):
     """DAQP called directly: the same call `qpsolvers` makes for ``solver="daqp"`` (same
     packing of the bounds and rows, hence the same iterates and the same x), without its
     per-call `Problem` object, dense unpacking and `Solution` bookkeeping — about 60 µs of the
@@ -106,22 +112,10 @@ class DaqpSolver:
     def __repr__(self) -> str:
         return f"DaqpSolver(**{self.options!r})"
 
-    def solve(
-        self,
-        P: np.ndarray,
-        q: np.ndarray,
-        G: np.ndarray | None = None,
-        h: np.ndarray | None = None,
-        A: np.ndarray | None = None,
-        b: np.ndarray | None = None,
-        lb: np.ndarray | None = None,
-        ub: np.ndarray | None = None,
-        initvals: np.ndarray | None = None,
-    ) -> np.ndarray | None:
-        """The minimizer (shape (n,)), or None if DAQP reports no solution. ``initvals`` is
-        ignored (DAQP is not warm-started from a primal point)."""
+    def _solve(self, P: np.ndarray, q: np.ndarray, G: Block, h: Block, A: Block, b: Block, lb: Block, ub: Block,
+               initvals: Block) -> np.ndarray | None:
+        # ``initvals`` is ignored: DAQP is not warm-started from a primal point
         n = q.shape[0]
-        G, h, lb, ub = _bounding_only(G, h, lb, ub)
         ms = n if lb is not None or ub is not None else 0
         mi = 0 if G is None else G.shape[0]
         me = 0 if A is None else A.shape[0]
