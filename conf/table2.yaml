@@ -59,3 +59,14 @@ figures:
 
 report:
   paper: bench/table2/paper.yaml            # the paper's Table II, relative to the project
+  previous:                                 # an earlier grid's runs.csv to compare with (null: none)
+    runs: docs/results/table2_v1/runs.csv   # relative to the project
+    label: v1                               # its name in the report ...
+    label_now: v2                           # ... and this grid's
+    changes:                                # what changed between them (report.md's section)
+      - "the robot's start corresponds to the demonstrations' first frame: arms hanging, hips abducted 0.1 rad (the firmware's hip-roll range starts at 0)"
+      - "one box for human and robot: the human's hand target is the robot's grasp target (0.20, 0.25) m mapped through the inverse of Eq. 10; the squat's depth and the stoop's trunk flexion are solved from reaching it"
+      - "iCubNancy01's firmware joint ranges (torso pitch 70 deg instead of 84, knee 90 instead of 125, ankle pitch +-30, hip roll [0, 80], ...)"
+      - "joint limits kept off the stops by each joint's static servo sag under load, on top of the 0.05 rad margin"
+      - "the 1 kg box on the distal forearms instead of the palms; the wrists held by the controller"
+      - "Eq. 13 charges a joint stop's torque with its sign (+ at a lower stop, - at an upper one)"

@@ -123,11 +123,19 @@ def claim_feasibility(table: pd.DataFrame, paper: DictConfig, store: RunStore, d
     return out + [""]
 
 
+START_PHYSICS = {"torso_pitch_max_deg": "torso max (deg)", "knee_flexion_at_grasp_deg": "knee at grasp (deg)",
+                 "waist_drop_at_grasp": "waist drop (m)", "stop_torque_share": "stop share"}
+
+
 def _start_margins(df: pd.DataFrame, store: RunStore) -> pd.DataFrame:
+    """Per set: the start's feasibility, margins and (where result.json has them) how it reaches
+    the box (`bench.diagnostics`)."""
     rows = []
     for init, runs in df[df["status"] != FAILED].groupby("init", sort=False):
         res = store.result(runs["key"].iloc[0])
-        rows.append({"set": init, "feasible": bool(res["feasible_initial"]), **res.get("constraints_initial", {})})
+        physics = {label: res[key] for key, label in START_PHYSICS.items() if res.get(key) is not None}
+        rows.append({"set": init, "feasible": bool(res["feasible_initial"]), **res.get("constraints_initial", {}),
+                     **physics})
     return pd.DataFrame(rows)
 
 
@@ -432,6 +440,70 @@ def differences(settings_grid: DictConfig, df: pd.DataFrame, paper: DictConfig, 
     return out + [""]
 
 
+def _set_summary(df: pd.DataFrame) -> pd.DataFrame:
+    """Per initial set of a runs.csv: the start's feasibility and F, COBYLA's I (or its F*
+    from an infeasible start) and CCMA-ES's median I ("//" when it cannot start)."""
+    rows = []
+    for init, runs in df[df["status"] != FAILED].groupby("init", sort=False):
+        feasible = bool(runs["feasible_initial"].iloc[0])
+        row = {"init": init, "feasible": feasible, "F_initial": float(runs["F_initial"].iloc[0])}
+        cob = runs[runs["optimizer"] == "cobyla"]
+        if len(cob):
+            row["cobyla"] = (f"{100 * cob['improvement'].iloc[0]:.1f} %" if feasible
+                             else (f"F* {cob['F_best'].iloc[0]:.1f}" if cob["feasible_best"].iloc[0] else "none feasible"))
+        cma = runs[runs["optimizer"] == "ccmaes"]
+        if len(cma):
+            row["ccmaes"] = f"{100 * cma['improvement'].median():.1f} %" if feasible else SLASH * 2
+        rows.append(row)
+    return pd.DataFrame(rows).set_index("init") if rows else pd.DataFrame()
+
+
+def previous_grid(df: pd.DataFrame, store: RunStore, grid: DictConfig, project: Path) -> list[str]:
+    """"v1 → v2": this grid beside an earlier one (``report.previous``), set by set, and what
+    changed between them. Nothing when no earlier grid is configured or found."""
+    prev_cfg = grid.report.get("previous")
+    if not prev_cfg or not prev_cfg.get("runs"):
+        return []
+    path = project / str(prev_cfg.runs)
+    if not path.is_file():
+        return []
+    from bench.table2.aggregate import runs_frame
+
+    old = _set_summary(runs_frame(pd.read_csv(path).where(lambda f: f.notna(), None).to_dict("records")))
+    new = _set_summary(df)
+    a, b = str(prev_cfg.label), str(prev_cfg.label_now)
+    margins = _start_margins(df, store).set_index("set") if len(df) else pd.DataFrame()
+    out = [f"## {a} → {b}", "",
+           f"This grid ({b}) beside the earlier one ({a}, `{prev_cfg.runs}`), per initial set. COBYLA: I from a "
+           "feasible start, F* from an infeasible one; CCMA-ES: median I, '//' where it cannot start.", ""]
+    header = f"| set | feasible {a} → {b} | F_initial {a} → {b} | COBYLA {a} → {b} | CCMA-ES {a} → {b} |"
+    out += [header, "|---|---|---|---|---|"]
+    for init in [i for i in new.index if i in old.index] + [i for i in new.index if i not in old.index]:
+        o = old.loc[init] if init in old.index else None
+        n = new.loc[init]
+
+        def pair(col: str, fmt=lambda v: v) -> str:
+            left = "–" if o is None or col not in o or pd.isna(o[col]) else fmt(o[col])
+            right = "–" if col not in n or pd.isna(n[col]) else fmt(n[col])
+            return f"{left} → {right}"
+
+        F = (lambda v: f"{v:.1f}")
+        feasible = pair("feasible", lambda v: "yes" if v else "no")
+        out.append(f"| {init} | {feasible} | {pair('F_initial', F)} | {pair('cobyla')} | {pair('ccmaes')} |")
+    flipped = [i for i in new.index if i in old.index and bool(old.loc[i, "feasible"]) != bool(new.loc[i, "feasible"])]
+    out += ["", f"What changed between {a} and {b} (the task and the model, not the optimizers):", ""]
+    out += [f"- {c}" for c in prev_cfg.get("changes") or []]
+    if flipped and not margins.empty:
+        out += ["", f"Starts whose feasibility changed, and the margins of the {b} start (g ≤ 0 holds):", ""]
+        for init in flipped:
+            g = margins.loc[init].drop("feasible", errors="ignore")
+            broken = ", ".join(f"{k} {v:+.3f}" for k, v in g.items()
+                               if k not in START_PHYSICS.values() and isinstance(v, float) and v > 0) or "none"
+            out.append(f"- {init}: {'feasible' if new.loc[init, 'feasible'] else 'infeasible'} in {b}; "
+                       f"violated: {broken}.")
+    return out + [""]
+
+
 def write_report(out: Path, df: pd.DataFrame, table: pd.DataFrame, store: RunStore, grid: DictConfig,
                  notes: Sequence[str], project: Path) -> None:
     """report.md in `out`."""
@@ -465,6 +537,7 @@ def write_report(out: Path, df: pd.DataFrame, table: pd.DataFrame, store: RunSto
     lines += claim_profile(df, store, paper)
     lines += budget_use(df, store, names)
     lines += differences(grid, df, paper, table)
+    lines += previous_grid(df, store, grid, project)
     lines += compute_sessions(out)
     if notes:
         lines += ["## Figures not drawn", ""] + [f"- {n}" for n in notes] + [""]

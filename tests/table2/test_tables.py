@@ -108,3 +108,32 @@ def test_report_reads_what_ags_would_report_from_an_infeasible_start(tmp_path):
     text = "\n".join(claim_infeasible(table, df, paper, RunStore(tmp_path)))
     assert "no start of this grid is infeasible" in text
     assert "found such a point on 1 of 1 sets (2 feasible of 4 trials), best F 250.0, 25 % above" in text
+
+
+def test_the_report_compares_this_grid_with_an_earlier_one(tmp_path):
+    """report.md's "v1 → v2" section, set by set: feasibility, F_initial, COBYLA's I (F* from an
+    infeasible start), CCMA-ES's median I ("//" where it cannot start), and the margins that
+    broke where a start's feasibility changed."""
+    from bench.table2.report import previous_grid
+
+    old = _runs()
+    old.loc[old["init"] == "s1", "feasible_initial"] = True  # s1 was feasible before
+    old.loc[old["init"] == "s1", "improvement"] = 1 - old.loc[old["init"] == "s1", "F_best"] / 300.0
+    previous = tmp_path / "old_runs.csv"
+    write_runs_csv(old, previous)
+    grid = load_settings([f"report.previous.runs={previous}", "report.previous.changes=[a new box]"]).grid
+
+    class Store:
+        def result(self, key):
+            return {"feasible_initial": not key.startswith("cobyla-s") and "-s" not in key,
+                    "constraints_initial": {"grasp": 0.05 if "-s1" in key else -0.1, "return": -0.2},
+                    "knee_flexion_at_grasp_deg": 80.0}
+
+    text = "\n".join(previous_grid(_runs(), Store(), grid, tmp_path))
+    rows = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]]
+            for line in text.splitlines() if line.startswith("| ") and not line.startswith("| set")}
+    assert rows["r1"] == ["yes → yes", "200.0 → 200.0", "40.0 % → 40.0 %", "40.0 % → 40.0 %"]
+    assert rows["s1"] == ["yes → no", "300.0 → 300.0", "16.7 % → F* 250.0", "0.0 % → //"]
+    assert "- a new box" in text and "- s1: infeasible in v2; violated: grasp +0.050." in text
+    missing = load_settings(["report.previous.runs=nowhere.csv"]).grid
+    assert previous_grid(_runs(), Store(), missing, tmp_path) == []
