@@ -357,14 +357,14 @@ RUN = Map(
             fields={
                 "optimized": Seq(Str(), min_len=1, unique=True),
                 "bounds": Map(values=Interval(unit="m")),
-                "grasp_region": Map(required=("x_min", "z_max", "return_z"), fields={
+                "grasp_region": Map(fields={  # bench.rollout.GraspRegion has defaults
                     "x_min": Number(unit="m"), "z_max": Number(unit="m"), "return_z": Number(unit="m"),
                 }),
                 "min_root_height": Number(gt=0, unit="m"),
                 "max_tilt": Number(gt=0, le=math.pi, unit="rad"),
                 "hold_s": Number(ge=0, unit="s"),
                 "failure_margin": Number(gt=0),
-                "early_stop": Nullable(Map(required=("tilt", "root_height"), fields={
+                "early_stop": Nullable(Map(fields={  # bench.rollout.EarlyStop has defaults
                     "tilt": Number(gt=0, unit="rad"), "root_height": Number(unit="m"),
                 })),
             }),
