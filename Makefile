@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 ARGS   ?=
 
-.PHONY: test table2 initial bench clean
+.PHONY: test table2 initial bench clean lint
 
 ## make initial: the start of each of the 12 initial sets (F_initial, feasibility, every margin), ~20 s
 initial: $(STAMP)
@@ -20,6 +20,10 @@ $(STAMP): pyproject.toml
 ## make test: the test suite on the real stack (MuJoCo, iCub, QP solvers, NLopt)
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+## make lint: ruff and mypy on bench/ and plugins/ (configured in pyproject.toml); both run, either fails it
+lint: $(STAMP)
+	$(VENV)/bin/ruff check bench plugins; ruff=$$?; $(VENV)/bin/mypy bench plugins && exit $$ruff
 
 ## make table2: the paper's benchmark (12 initial sets x COBYLA, AGS, CCMA-ES x 30 seeds): runs.csv,
 ## Table II, Figs. 5-9 and report.md in outputs/table2 (docs/table2.md). Resumable: the same command
