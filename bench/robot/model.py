@@ -230,6 +230,7 @@ def build_robot(
     joint_limits: str = "urdf",
     hardware_limits: Mapping[str, Sequence[float]] | None = None,
     name: str | None = None,
+    visual_meshes: bool | Mapping[str, Any] = False,
 ) -> Robot:
     """Compile the physics scene for one URDF.
 
@@ -255,6 +256,8 @@ def build_robot(
         sanitize: ``density_kg_m3``, ``boundmass`` (kg), ``boundinertia`` (kg m^2) and
             ``inertia_overrides`` ({link: {ixx: value}}), see the module docstring.
         limbs: limb name -> chain of points for retargeting (see `bench.pipeline.robot_point`).
+        visual_meshes: for rendering only: true (or the ``meshes`` options of conf/render.yaml)
+            adds the URDF's visual meshes as visual-only geoms (`bench.robot.visual`).
     """
     sanitize = dict(sanitize or {})
     urdf_path = resolve_urdf(urdf)
@@ -352,6 +355,10 @@ def build_robot(
     unknown = sorted(set(initial_posture) - set(joint_names))
     if unknown:
         raise BenchError(f"robot.initial_posture: unknown joints {unknown}")
+    if visual_meshes:  # render-only geoms that never collide nor weigh (bench/robot/visual.py)
+        from bench.robot.visual import attach
+
+        changes += attach(spec, urdf_path, visual_meshes)
     model = spec.compile()
     qpos0 = _standing_configuration(model, joint_names, initial_posture, sites, soles, base_yaw)
     load = load_torque(model, qpos0, joint_names, [sites[r] for r in soles], payload, payload_mass)
