@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 ARGS   ?=
 
-.PHONY: test table2 initial bench clean lint
+.PHONY: test table2 initial bench report clean lint
 
 ## make initial: the start of each of the 12 initial sets (F_initial, feasibility, every margin), ~20 s
 initial: $(STAMP)
@@ -31,6 +31,12 @@ lint: $(STAMP)
 ## applied after QUICK's, e.g. ARGS="grid.inits=[r2,all] grid.seeds=5 parallel.n_jobs=2 controller=weighted".
 table2: $(STAMP)
 	$(PY) -m bench.table2 parallel.exit_with_parent=true $(if $(filter 1 true yes,$(QUICK)),quick=true) $(ARGS)
+
+## make report: the grid's web page, outputs/table2/index.html (Table II beside the paper, the figures, the
+## videos of every start and of each optimizer's best and median optimum per set, a page per run), from the
+## last grid there; ARGS="out=DIR" for another folder, ARGS="html.videos=false" without videos (docs/rendering.md).
+report: $(STAMP)
+	$(PY) -m bench.table2.html $(ARGS)
 
 ## make bench: wall time of one roll-out against its bare physics
 bench: $(STAMP)

@@ -92,6 +92,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         settings = load_settings(argv)
         run(settings)
+        from bench.table2.html import after_grid  # the web page and its videos (docs/rendering.md)
+        after_grid(settings)  # a failure there is a note: it never fails the grid
     except BenchError as err:
         msg = str(err).splitlines()[0] if str(err) else type(err).__name__
         print(f"error: {msg}", file=sys.stderr)
