@@ -249,7 +249,7 @@ class HQPController(StackController):
             src += task.n_source
         self._gather = (self._src_jac, self._src_err, np.concatenate(rows),
                         np.concatenate([t.cost for t in self.tasks]),
-                        np.concatenate([-t.gain * t.cost for t in self.tasks]), self._A, self._b)
+                        np.concatenate([-t.gain * t.cost for t in self.tasks]), self._held, self._A, self._b)
         edges = np.cumsum([0] + [sum(len(t.cost) for t in level) for level in self.levels]).astype(np.int64)
         self._levels = Levels(self._A, self._b, edges)
         table = TaskTable(self.tasks, starts, self._src_jac)
@@ -290,8 +290,6 @@ class HQPController(StackController):
         for fill, jac, err in self._python_tasks:
             fill(self.configuration, jac, err)
         gather_rows(*self._gather)
-        if self._held.size:
-            self._A[:, self._held] = 0.0
         return [self._levels.level(k) for k in range(self._levels.count)]
 
     def solve(self) -> np.ndarray:

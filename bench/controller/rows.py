@@ -14,7 +14,9 @@ MuJoCo functions the rows need are ported to numba over MjData's public arrays, 
 operation (`jac_point` is MuJoCo's ``mj_jac``, `jac_subtree_com` its ``mj_jacSubtreeCom``,
 `frame_error` its ``mju_mat2Quat``/``mju_mulQuat``/``mju_quat2Vel``, from
 ``src/engine/engine_core_util.c`` and ``engine_util_spatial.c``): IEEE arithmetic in the same
-order, so the results are MuJoCo's bit for bit (tested along a roll-out). Why compiled at all:
+order as the `mujoco` wheel computes them (its 4-term sums go in pairs: checked against
+MuJoCo's own functions on random and on the robot's frames), so the results are MuJoCo's bit
+for bit (tested along a roll-out; a MuJoCo release that reorders them fails that test). Why compiled at all:
 in Python each task's rows cost 1–3.5 µs, mostly call overhead, for ~10 tasks per 10 ms step.
 
 Units and frames: metres and radians, world frame (X forward, Y left, Z up); errors are
@@ -139,13 +141,16 @@ def task_rows(kinds, sites, rows, has_position, has_orientation, position_target
 
 
 @njit(cache=True)
-def gather_rows(src_jac, src_err, rows, scale, rhs, A, b):
+def gather_rows(src_jac, src_err, rows, scale, rhs, held, A, b):
     """A[i] = scale[i] · src_jac[rows[i]] and b[i] = rhs[i] · src_err[rows[i]] for every row i:
-    each level's rows selected from its tasks' source rows and weighted (cost, −gain · cost)."""
+    each level's rows selected from its tasks' source rows and weighted (cost, −gain · cost);
+    the columns `held` (joints the controller never moves) zero."""
     for i in range(rows.size):
         r = rows[i]
         for j in range(A.shape[1]):
             A[i, j] = src_jac[r, j] * scale[i]
+        for j in held:
+            A[i, j] = 0.0
         b[i] = src_err[r] * rhs[i]
 
 
@@ -158,17 +163,16 @@ def jac_point(jacp, jacr, want_p, want_r, point, body, body_weldid, body_dofnum,
     """MuJoCo's ``mj_jac``: the (3, nv) translation Jacobian ``jacp`` of a world point fixed to
     `body` and the rotation Jacobian ``jacr`` (each written only if wanted)."""
     nv = cdof.shape[0]
-    offset = np.empty(3)
     if want_p:
         for j in range(3):
             for i in range(nv):
                 jacp[j, i] = 0.0
-        for j in range(3):
-            offset[j] = point[j] - subtree_com[body_rootid[body], j]
     if want_r:
         for j in range(3):
             for i in range(nv):
                 jacr[j, i] = 0.0
+    root = body_rootid[body]
+    o0, o1, o2 = point[0] - subtree_com[root, 0], point[1] - subtree_com[root, 1], point[2] - subtree_com[root, 2]
     body = body_weldid[body]  # skip fixed bodies
     if body_dofnum[body] == 0:
         return
@@ -180,12 +184,9 @@ def jac_point(jacp, jacr, want_p, want_r, point, body, body_weldid, body_dofnum,
             jacr[1, i] = c[1]
             jacr[2, i] = c[2]
         if want_p:  # the translation, corrected for the rotation: lin + ang × offset
-            t0 = c[1] * offset[2] - c[2] * offset[1]
-            t1 = c[2] * offset[0] - c[0] * offset[2]
-            t2 = c[0] * offset[1] - c[1] * offset[0]
-            jacp[0, i] = c[3] + t0
-            jacp[1, i] = c[4] + t1
-            jacp[2, i] = c[5] + t2
+            jacp[0, i] = c[3] + (c[1] * o2 - c[2] * o1)
+            jacp[1, i] = c[4] + (c[2] * o0 - c[0] * o2)
+            jacp[2, i] = c[5] + (c[0] * o1 - c[1] * o0)
         i = dof_parentid[i]
 
 
@@ -193,21 +194,29 @@ def jac_point(jacp, jacr, want_p, want_r, point, body, body_weldid, body_dofnum,
 def jac_subtree_com(jacp, body, body_weldid, body_dofnum, body_dofadr, body_rootid, body_parentid, body_mass,
                     body_subtreemass, dof_parentid, cdof, subtree_com, xipos):
     """MuJoCo's ``mj_jacSubtreeCom``: the (3, nv) Jacobian of `body`'s subtree centre of mass,
-    the mass-weighted sum of its bodies' centre-of-mass Jacobians over the subtree's mass."""
+    the mass-weighted sum of its bodies' centre-of-mass Jacobians over the subtree's mass.
+    MuJoCo adds each body's whole (3, nv) Jacobian; only the columns of the body's dof chain are
+    nonzero, and adding 0 changes nothing, so only those are added here: the same numbers."""
     nv = cdof.shape[0]
-    part = np.empty((3, nv))
     for j in range(3):
         for i in range(nv):
             jacp[j, i] = 0.0
     for b in range(body, body_parentid.size):
         if b > body and body_parentid[b] < body:  # the end of the subtree
             break
-        jac_point(part, part, True, False, xipos[b], b, body_weldid, body_dofnum, body_dofadr, body_rootid,
-                  dof_parentid, cdof, subtree_com)
         m = body_mass[b]
-        for j in range(3):
-            for i in range(nv):
-                jacp[j, i] += part[j, i] * m
+        root = body_rootid[b]
+        o0, o1, o2 = xipos[b, 0] - subtree_com[root, 0], xipos[b, 1] - subtree_com[root, 1], xipos[b, 2] - subtree_com[root, 2]
+        welded = body_weldid[b]
+        if body_dofnum[welded] == 0:
+            continue
+        i = body_dofadr[welded] + body_dofnum[welded] - 1
+        while i >= 0:  # jac_point's columns of body b, weighted by its mass
+            c = cdof[i]
+            jacp[0, i] += (c[3] + (c[1] * o2 - c[2] * o1)) * m
+            jacp[1, i] += (c[4] + (c[2] * o0 - c[0] * o2)) * m
+            jacp[2, i] += (c[5] + (c[0] * o1 - c[1] * o0)) * m
+            i = dof_parentid[i]
     scale = 1 / body_subtreemass[body]
     for j in range(3):
         for i in range(nv):
@@ -240,7 +249,7 @@ def frame_error(mat, inverse_target, out):
         q[0] = 0.25 * (mat[3] - mat[1]) / q[3]
         q[1] = 0.25 * (mat[2] + mat[6]) / q[3]
         q[2] = 0.25 * (mat[5] + mat[7]) / q[3]
-    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])  # mju_normalize4
+    norm = math.sqrt((q[0] * q[0] + q[1] * q[1]) + (q[2] * q[2] + q[3] * q[3]))  # mju_normalize4, summed in pairs
     if norm < _MINVAL:
         q[0], q[1], q[2], q[3] = 1.0, 0.0, 0.0, 0.0
     elif abs(norm - 1) > _MINVAL:

@@ -120,7 +120,7 @@ def _mujoco_rows(ctl, task):
 def test_task_rows_are_mujocos_own_bit_for_bit():
     """The evaluator's rows (its numba port of mj_jac, mj_jacSubtreeCom and the quaternion
     functions, over MjData's public arrays) equal MuJoCo's own functions bit for bit, for every
-    task of the stack at every 25th control step of a roll-out whose targets move (hands, CoM,
+    task of the stack at every 5th control step of a roll-out whose targets move (hands, CoM,
     waist) and whose limits bind."""
     problem = build(load_config(["init=r1"]))[0]
     ctl = problem.rollout.controller
@@ -129,7 +129,7 @@ def test_task_rows_are_mujocos_own_bit_for_bit():
     n = len(next(iter(refs.values()))) - 1
     starts = np.cumsum([0] + [t.n_source for t in ctl.tasks])
     for k in range(1, n + 1):
-        if k % 25 == 0:
+        if k % 5 == 0:
             for task in ctl.tasks:
                 task.track(refs, k)
             ctl.level_rows()
@@ -138,6 +138,29 @@ def test_task_rows_are_mujocos_own_bit_for_bit():
                 assert np.array_equal(ctl._src_jac[s:s + task.n_source], jac), (k, task.name)
                 assert np.array_equal(ctl._src_err[s:s + task.n_source], err), (k, task.name)
         ctl.step(refs, k)
+
+
+def test_frame_error_is_mujocos_on_any_rotation():
+    """The orientation error (mju_mat2Quat, mju_mulQuat, mju_quat2Vel, ported) equals MuJoCo's
+    on random rotations, exactly orthonormal and off by rounding (MuJoCo renormalizes a
+    quaternion off unit norm by more than 1e-15: its norm must be summed as MuJoCo sums it)."""
+    import mujoco
+
+    from bench.controller.rows import frame_error
+
+    rng = np.random.default_rng(0)
+    for i in range(4000):
+        q, t = rng.normal(size=4), rng.normal(size=4)
+        q, t = q / np.linalg.norm(q), t / np.linalg.norm(t)
+        mat = np.zeros(9)
+        mujoco.mju_quat2Mat(mat, q)
+        mat += (i % 2) * 1e-15 * rng.normal(size=9)
+        quat, err, ref, ours = np.zeros(4), np.zeros(4), np.zeros(3), np.zeros(3)
+        mujoco.mju_mat2Quat(quat, mat)
+        mujoco.mju_mulQuat(err, quat, t)
+        mujoco.mju_quat2Vel(ref, err, 1.0)
+        frame_error(mat, t, ours)
+        assert np.array_equal(ours, ref), i
 
 
 _ROWS_AT_STATES = """
