@@ -18,7 +18,7 @@ render:
   hold_end_s: 0.6            # s the last frame stays on screen
   camera: side               # a preset of `cameras`, or a mapping {lookat, distance, azimuth, elevation}
   cameras:                   # free cameras: lookat (m, world), distance (m), azimuth and elevation (deg)
-    side: {lookat: [0.1, 0.0, 0.5], distance: 1.75, azimuth: 90.0, elevation: -6.0}        # from the robot's right: the back's bend in profile
+    side: {lookat: [0.1, 0.0, 0.48], distance: 1.55, azimuth: 90.0, elevation: -6.0}        # from the robot's right: the back's bend in profile
     three_quarter: {lookat: [0.1, 0.0, 0.5], distance: 1.9, azimuth: 125.0, elevation: -12.0}
     front: {lookat: [0.1, 0.0, 0.5], distance: 1.9, azimuth: 180.0, elevation: -8.0}
   fovy: 45.0                 # deg, vertical field of view

@@ -68,7 +68,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"bench.render: wrote {done.path} ({done.bytes / 1024:.0f} kB, {done.n_frames} frames, "
           f"{done.frame_ms:.1f} ms per panel, {done.wall_s:.1f} s)"
           + (f" and {done.poster}" if done.poster else "")
-          + "; F re-simulated = stored: " + ", ".join(f"{w} {f:.6g}" for w, f in done.f.items()), file=sys.stderr)
+          + "; F re-simulated = stored: " + ", ".join(f"{w} {f:.6g}" for w, f in done.f.items())
+          + "; deepest torso pitch: " + ", ".join(f"{w} {v:.1f} deg" for w, v in done.torso_pitch_max_deg.items()
+                                                  if v is not None), file=sys.stderr)
     return 0
 
 

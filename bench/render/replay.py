@@ -162,6 +162,23 @@ def replay(run: Run, which: str) -> Replay:
     return Replay(which, x, qpos, record, f, float(stored), feasible, float(run.problem.rollout.controller.dt))
 
 
+def torso_pitch_deg(run: Run, rp: Replay) -> np.ndarray | None:
+    """The torso's measured pitch at each control instant (deg, + bends forward; the joint named
+    by the run's ``diagnostics.torso_pitch``): how far the motion bends the back. None when the
+    run's config names no such joint."""
+    name = OmegaConf.select(run.config, "diagnostics.torso_pitch")
+    joints = list(run.problem.robot.joints)
+    if name is None or str(name) not in joints:
+        return None
+    return np.degrees(rp.record.joint_pos[:, joints.index(str(name))])
+
+
+def torso_pitch_max_deg(run: Run, rp: Replay) -> float | None:
+    """The deepest torso pitch of the roll-out (deg), see `torso_pitch_deg`."""
+    pitch = torso_pitch_deg(run, rp)
+    return None if pitch is None else float(pitch.max())
+
+
 def render_robot(run: Run, meshes: Any) -> Any:
     """The run's robot compiled again with its visual meshes (`bench.robot.visual`): the same
     bodies and joints as the physics model (checked), for drawing only."""

@@ -50,6 +50,18 @@ class Filmed:
     frame_ms: float  # mean wall time per panel drawn (render + text), ms
     wall_s: float
     f: dict[str, float] = field(default_factory=dict)  # which -> F re-simulated (= stored)
+    torso_pitch_max_deg: dict[str, float | None] = field(default_factory=dict)  # which -> deepest torso pitch
+
+
+def display_name(optimizer: str) -> str:
+    """An optimizer's name as the tables print it (``table.names`` of conf/table2.yaml)."""
+    from omegaconf import OmegaConf
+
+    from bench.config import CONF_DIR
+
+    grid = OmegaConf.load(CONF_DIR / "table2.yaml")
+    names = OmegaConf.select(grid, "table.names", default={}) or {}
+    return str(names.get(optimizer, optimizer))
 
 
 def _title(run: Any, which: str, f: float, feasible: bool, label: str | None = None) -> str:
@@ -58,7 +70,7 @@ def _title(run: Any, which: str, f: float, feasible: bool, label: str | None = N
         return f"start ({r.get('init', '?')}) · F = {f:.2f}" + ("" if feasible else " · infeasible")
     f0 = r.get("F_initial")
     gain = f" ({100 * (f - f0) / f0:+.1f} %)" if f0 and r.get("feasible_initial") and feasible else ""
-    head = label or f"{r.get('optimizer', '?')} best (seed {r.get('seed', '?')})"
+    head = label or f"{display_name(str(r.get('optimizer', '?')))} best (seed {r.get('seed', '?')})"
     return (f"{head} · F = {f:.2f}{gain}"
             + ("" if feasible else " · infeasible"))
 
@@ -85,7 +97,7 @@ def film(clip: Clip, cfg: Any, progress: bool = True) -> Filmed:
 
     from bench.render.config import Settings, meshes
     from bench.render.frames import Filmer, side_by_side
-    from bench.render.replay import load_run, render_robot, replay
+    from bench.render.replay import load_run, render_robot, replay, torso_pitch_deg, torso_pitch_max_deg
     from bench.render.timeline import frame_instants, phases
 
     t0 = time.perf_counter()
@@ -107,9 +119,9 @@ def film(clip: Clip, cfg: Any, progress: bool = True) -> Filmed:
         if ph.grasp is not None:
             filmer.pose(rp.qpos[ph.grasp])
             ghost = filmer.box_pose()
-        plans.append((rp, ph, ghost, _title(run, rp.which, rp.f, rp.feasible, clip.label)))
+        plans.append((rp, ph, ghost, _title(run, rp.which, rp.f, rp.feasible, clip.label), torso_pitch_deg(run, rp)))
     want_poster = raw["poster"] if clip.poster is None else clip.poster
-    poster_k = next((ph.grasp for _, ph, _, _ in reversed(plans) if ph.grasp is not None), n_instants // 2)
+    poster_k = next((ph.grasp for _, ph, _, _, _ in reversed(plans) if ph.grasp is not None), n_instants // 2)
     poster_frame = None
     tmp = out.with_name(f".{out.stem}.{os.getpid()}.tmp{out.suffix}")
     width, height = settings.size
@@ -120,10 +132,11 @@ def film(clip: Clip, cfg: Any, progress: bool = True) -> Filmed:
         for k in tqdm(instants, desc=out.name, unit="frame", disable=not progress, dynamic_ncols=True):
             t1 = time.perf_counter()
             panels = []
-            for rp, ph, ghost, title in plans:
+            for rp, ph, ghost, title, pitch in plans:
                 mode = "none" if ph.grasp is None else ("ghost" if k < ph.grasp else "held")
                 stopped = ph.stop is not None and k >= ph.stop
-                lines = [title, f"t = {k * dt:.2f} s · {ph.at(int(k))}"]
+                torso = "" if pitch is None else f" · torso pitch {pitch[k]:.0f}°"
+                lines = [title, f"t = {k * dt:.2f} s{torso} · {ph.at(int(k))}"]
                 panels.append(filmer.panel(rp.qpos[k], mode, ghost, lines, alert=stopped))
             drawing += time.perf_counter() - t1
             frame = np.ascontiguousarray(side_by_side(panels))
@@ -146,17 +159,21 @@ def film(clip: Clip, cfg: Any, progress: bool = True) -> Filmed:
         Image.fromarray(poster_frame if poster_frame is not None else frame).save(poster, optimize=True)
     n_panels = len(instants) * len(plans)
     return Filmed(out, poster, len(instants), out.stat().st_size, 1000 * drawing / max(1, n_panels),
-                  time.perf_counter() - t0, {rp.which: rp.f for rp in replays})
+                  time.perf_counter() - t0, {rp.which: rp.f for rp in replays},
+                  {rp.which: torso_pitch_max_deg(run, rp) for rp in replays})
 
 
 def _film_in_worker(clip: Clip, overrides: Sequence[str]) -> Filmed | str:
-    """`film` in a spawned worker; a BenchError comes back as its one line (the caller goes on)."""
+    """`film` in a spawned worker; an error comes back as one line (the caller goes on)."""
     from bench.render.config import load
 
     try:
         return film(clip, load(overrides), progress=False)
     except BenchError as err:
         return f"{clip.out or clip.run_dir}: {err}"
+    except Exception as err:  # noqa: BLE001 - one video that fails must not stop the others
+        why = str(err).splitlines()[0] if str(err) else ""
+        return f"{clip.out or clip.run_dir}: {type(err).__name__}: {why}"
 
 
 def film_many(clips: Sequence[Clip], overrides: Sequence[str] = (), n_jobs: int = 1,

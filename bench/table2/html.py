@@ -59,6 +59,7 @@ START, BEST, MEDIAN = "start", "best", "median"
 INITIAL_STYLE = ("#555555", "5,3")  # colour and dash of the start's curves
 BEST_COLOUR = "#d62728"
 FEASIBLE_COLOUR, INFEASIBLE_COLOUR = "#2ca02c", "#bbbbbb"
+DOT_PX = 3  # px, diameter of a roll-out's dot
 LEGEND_LINE_PX = 11  # px between two lines of a chart's legend (font size 10)
 
 STYLE = """
@@ -203,7 +204,8 @@ def make_videos(ctx: Context, cells: dict[tuple[str, str], Video], clips: dict[s
     todo = []
     for file, (key, which, label) in clips.items():
         entry = {"key": key, "which": which, "render": digest}
-        if (ctx.out / file).is_file() and manifest.get(file) == entry and not bool(ctx.render.html.force):
+        kept = {k: manifest.get(file, {}).get(k) for k in entry}
+        if (ctx.out / file).is_file() and kept == entry and not bool(ctx.render.html.force):
             continue
         clip = Clip(str(ctx.store.run_dir(key)), (which,), str(ctx.out / file), poster=False, label=label or None)
         todo.append((file, entry, clip))
@@ -216,9 +218,13 @@ def make_videos(ctx: Context, cells: dict[tuple[str, str], Video], clips: dict[s
             failed.add(file)
             manifest.pop(file, None)
         else:
-            manifest[file] = entry
+            manifest[file] = {**entry, "torso_pitch_max_deg": next(iter(result.torso_pitch_max_deg.values()), None),
+                              "bytes": result.bytes}
     atomic_write_text(manifest_path, json.dumps(manifest, indent=2, sort_keys=True) + "\n")
     for cell in cells.values():
+        pitch = manifest.get(cell.file, {}).get("torso_pitch_max_deg") if cell.file else None
+        if pitch is not None and "torso pitch" not in cell.caption:  # how far the motion bends the back
+            cell.caption += f" · torso pitch ≤ {pitch:.0f}°"
         if cell.file in failed or (cell.file and not (ctx.out / cell.file).is_file()):
             cell.note = next((n for n in notes if cell.file and cell.file in n), "not rendered")
             cell.file = None
@@ -300,10 +306,11 @@ def svg_chart(series: Sequence[Series], title: str, xlabel: str, ylabel: str, ch
                          'stroke-dasharray="2,2"/>')
     for s in finite:
         keep = np.isfinite(s.y) & (s.y >= y0) & (s.y <= y1) if s.dots else np.isfinite(s.y)
-        x, y = _decimate(s.x[keep], np.clip(s.y[keep], y0, y1), n_points)
-        if s.dots:
-            parts.append(f'<g fill="{s.colour}">' + "".join(f'<circle cx="{px(a):.0f}" cy="{py(b):.0f}" r="1.6"/>'
-                                                          for a, b in zip(x, y, strict=True)) + "</g>")
+        # every dot is kept (each is a roll-out); curves are decimated to n_points
+        x, y = (s.x[keep], s.y[keep]) if s.dots else _decimate(s.x[keep], np.clip(s.y[keep], y0, y1), n_points)
+        if s.dots and len(x):  # one path of zero-length round-capped strokes: a third of the size of circles
+            d = "".join(f"M{px(a):.0f} {py(b):.0f}h0" for a, b in zip(x, y, strict=True))
+            parts.append(f'<path d="{d}" stroke="{s.colour}" stroke-width="{DOT_PX}" stroke-linecap="round"/>')
         elif len(x):  # whole pixels: finer steps cannot be seen and double the page's size
             pts = " ".join(f"{px(a):.0f},{py(b):.0f}" for a, b in zip(x, y, strict=True))
             dash = f' stroke-dasharray="{s.dash}"' if s.dash else ""
@@ -383,7 +390,7 @@ def run_page(ctx: Context, row: pd.Series, videos: Sequence[Video]) -> str:
                          f"infeasible ({int((~feasible).sum())}, in range)", dots=True),
                   Series(n, best, BEST_COLOUR, "best feasible F so far")]
         body.append("<h2>Convergence</h2>" + svg_chart(series, "F of each roll-out (Eq. 13)", "roll-out", "F", chart,
-                                                        len(f), ylim=ylim))
+                                                        n_points, ylim=ylim))
     start, best_t = _trajectory(folder, "trajectory"), _trajectory(folder, "trajectory_best")
     if start is not None:
         pairs = [(start, "start", *INITIAL_STYLE)] + ([(best_t, "best", BEST_COLOUR, "")] if best_t is not None else [])
