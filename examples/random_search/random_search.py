@@ -5,7 +5,7 @@ Use it without touching bench::
     PYTHONPATH=examples/random_search python -m bench optimizer=random_search \
         'hydra.searchpath=[file://examples/random_search/conf]'
 
-It follows the contract of docs/optimizers.md: built from its YAML file alone, it calls
+It follows the optimizer contract of docs/plugins.md: built from its YAML file alone, it calls
 ``problem.evaluate`` at most ``budget`` times and uses only ``dim``, ``lower``, ``upper`` and
 ``evaluate``. bench records every point and reports the best feasible one (x0 included).
 """
