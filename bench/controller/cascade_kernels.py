@@ -1,16 +1,16 @@
 """The cascade's per-level linear algebra, compiled with numba (see `bench.controller.cascade`).
 
 Why compiled: a level is one factorization and ~30 small array operations on matrices of at
-most 38 columns. In NumPy each operation costs 1–3 µs of interpreter and dispatch overhead,
-more than its arithmetic; at three levels per 10 ms control step and ~10^5 roll-outs of 550
-steps, that overhead was about half of the controller's time. Compiled, a level costs its
-factorization (LAPACK, as in NumPy: a QR or a Cholesky, the SVD only where those cannot tell
-the rank, see `_level_basis`) plus a few µs. The functions are plain NumPy code: with
-``NUMBA_DISABLE_JIT=1`` they run as Python, unchanged (``level_setup.py_func`` is that Python
-function).
+most 38 columns. In NumPy each operation's interpreter and dispatch overhead costs more than its
+arithmetic, and the cascade runs three levels per 10 ms control step over ~10^5 roll-outs, so
+that overhead was a large share of the controller's time (docs/performance.md). Compiled, a
+level costs little more than its factorization (LAPACK, as in NumPy: a QR or a Cholesky, the SVD
+only where those cannot tell the rank, see `_level_basis`). The functions are plain NumPy code:
+with ``NUMBA_DISABLE_JIT=1`` they run as Python, unchanged (``level_setup.py_func`` is that
+Python function).
 
-``cache=True`` compiles once per machine and Python (~10 s) and keeps the machine code next
-to this file; ``fastmath`` stays off, so the arithmetic is IEEE's, as NumPy's.
+``cache=True`` compiles once per machine and Python and keeps the machine code next to this
+file; ``fastmath`` stays off, so the arithmetic is IEEE's, as NumPy's.
 
 Notation as in `bench.controller.cascade`: a level (A, b) solved around x in span(N), the
 constraints C x ≤ e with row norms and the ranged box rows (`bench.controller.cascade.Rows`), ε the
@@ -106,8 +106,8 @@ def _level_basis(A, N, first, last, eps, rank_tol):
     """(B, d, rank): a basis B of the free directions, whitening the level's Hessian
     Bᵀ(AᵀA + εI)B = diag(1/d²) on span(N), and the number of directions the level locks.
 
-    Three factorizations of the same problem, the cheapest that applies (an SVD of the
-    level's 19 × 21 first block costs ~47 µs here, a QR ~9 and a Cholesky ~1):
+    Three factorizations of the same problem, the cheapest that applies (a QR costs a fraction
+    of an SVD, a Cholesky a fraction of a QR):
     - a tall last level (iCub's posture: 32 rows on 11 free directions): nothing below needs
       its null space, so B = N L⁻ᵀ with L the Cholesky factor of Nᵀ(AᵀA + εI)N, d = 1;
     - a wide level (fewer rows m than free directions k) of full row rank: (AN)ᵀ = Q₁R with
@@ -245,10 +245,10 @@ def run_levels(A, b, edges, k, x, N, first, pending_B, pending_d, pending_u, pen
                C, e, row_norms, box_index, box_lo, box_hi, eps, rank_tol, tol, closed_form):
     """The levels k, k+1, ... of a stacked hierarchy, as far as they go in closed form.
 
-    Why one call for several levels: a level's own algebra costs 10–20 µs, and calling the
-    kernels for it from Python (arguments checked, results boxed) another ~10 µs; most
-    levels of a control step need no QP, so these run here back to back and Python only sees
-    a level that needs its QP backend.
+    Why one call for several levels: calling the kernels from Python (arguments checked,
+    results boxed) costs about as much as a level's own algebra; most levels of a control step
+    need no QP, so these run here back to back and Python only sees a level that needs its QP
+    backend.
 
     Args:
         A, b: every level's rows stacked, shapes (M, n) and (M,); level i is rows
@@ -287,6 +287,6 @@ def run_levels(A, b, edges, k, x, N, first, pending_B, pending_d, pending_u, pen
         codes[k] = CLOSED_FORM_LEVEL
         k += 1
     # Done: only x (and codes) are read; the other slots return arrays the caller passed in,
-    # which cost nothing to hand back (a new array costs ~0.3 µs to box).
+    # which cost nothing to hand back (a new array would have to be boxed).
     return LevelState(k, x, pending_B, first, pending_B, pending_d, pending_u, pending_B, pending_d, pending_d, 0,
                       DONE, codes)

@@ -17,7 +17,8 @@ operation (`jac_point` is MuJoCo's ``mj_jac``, `jac_subtree_com` its ``mj_jacSub
 order as the `mujoco` wheel computes them (its 4-term sums go in pairs: checked against
 MuJoCo's own functions on random and on the robot's frames), so the results are MuJoCo's bit
 for bit (tested along a roll-out; a MuJoCo release that reorders them fails that test). Why compiled at all:
-in Python each task's rows cost 1–3.5 µs, mostly call overhead, for ~10 tasks per 10 ms step.
+in Python a task's rows cost mostly call overhead, more than their arithmetic, for ~10 tasks every
+10 ms control step (docs/performance.md).
 
 Units and frames: metres and radians, world frame (X forward, Y left, Z up); errors are
 "current − target", an orientation error the world rotation vector of R R*ᵀ.

@@ -2,7 +2,7 @@
 
 The paper's numbers come from ``report.paper`` (bench/table2/paper.yaml). Every statement
 about *our* results is computed from the runs; the explanations of differences are the known
-modelling differences of this project (see the README and SPEC), stated as likely causes,
+modelling differences of this project (see the README and docs/findings.md), stated as likely causes,
 never as tuned matches.
 """
 
@@ -113,7 +113,7 @@ def claim_feasibility(table: pd.DataFrame, paper: DictConfig, store: RunStore, d
         out.append("- Likely cause: in our simulation the bent-back (stoop) references still bring both palms into "
                    "the grasp region (x > 0.15 m, z < 0.30 m), lift them back above 0.40 m and keep the robot "
                    "standing: the torso is free to pitch under the waist task (root orientation and height), so the "
-                   "hands reach low enough at every waist depth, as the prototypes of SPEC.md found. The paper's s-sets "
+                   "hands reach low enough at every waist depth, as the design's prototypes found (docs/findings.md). The paper's s-sets "
                    "failed Eqs. 15–17 on its robot and controller; we did not bend the task until they do. The "
                    "infeasible-start machinery (AGS/COBYLA climbing out, CCMA-ES \"//\") is tested on starts that "
                    "really are infeasible (tests/optimizers).")

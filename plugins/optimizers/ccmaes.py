@@ -88,7 +88,7 @@ class CCMAES:
         if budget < 1:
             return None
 
-        # Constants (Arnold & Hansen 2012, as listed in SPEC.md).
+        # Constants (Arnold & Hansen, "A (1+1)-CMA-ES for constrained optimisation", GECCO 2012).
         d = 1.0 + n / 2.0
         c = 2.0 / (n + 2.0)
         c_p = 1.0 / 12.0

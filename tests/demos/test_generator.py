@@ -1,4 +1,5 @@
-"""The embedded demonstrations: reproducible bytes and the SPEC's squat/stoop properties."""
+"""The embedded demonstrations: reproducible bytes and the squat/stoop properties of
+bench/data/demos/generator.yaml."""
 
 from pathlib import Path
 
