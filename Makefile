@@ -5,17 +5,33 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 ARGS   ?=
 
-.PHONY: test table2 initial bench report clean lint
+.PHONY: test table2 initial bench report clean lint lock
 
 ## make initial: the start of each of the 12 initial sets (F_initial, feasibility, every margin), ~20 s
 initial: $(STAMP)
 	$(PY) -m bench.initial_sets $(ARGS)
 
-$(STAMP): pyproject.toml
+# The exact versions of requirements.lock (docs/reproducibility.md), bench itself editable; LOCK= (empty)
+# resolves pyproject.toml's ranges afresh instead (another Python than the lock's 3.11).
+LOCK   ?= requirements.lock
+
+$(STAMP): pyproject.toml $(LOCK)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e ".[test]"
+	$(PY) -m pip install --quiet $(if $(LOCK),-r $(LOCK)) -e ".[test]"
 	touch $(STAMP)
+
+## make lock: re-resolve requirements.lock from pyproject.toml (the [test] extra; the newest releases it allows);
+## FROM_VENV=1 pins what .venv has installed instead. Then `make test` installs it.
+lock: $(STAMP)
+	$(PY) -m pip freeze --exclude-editable > $(VENV)/.lock-constraints.txt
+	$(PY) -m pip install --quiet --dry-run --ignore-installed --report $(VENV)/.lock-report.json \
+	    $(if $(filter 1 true yes,$(FROM_VENV)),-c $(VENV)/.lock-constraints.txt) -e ".[test]"
+	$(PY) -c 'import json, sys; head = [l for l in open(sys.argv[2]) if l.startswith("#")] if len(sys.argv) > 2 else []; \
+	    pins = sorted((i["metadata"]["name"], i["metadata"]["version"]) for i in json.load(open(sys.argv[1]))["install"]); \
+	    open("requirements.lock", "w").write("".join(head) + "".join(f"{n}=={v}\n" for n, v in sorted(pins, key=lambda p: p[0].lower()) if n != "bench"))' \
+	    $(VENV)/.lock-report.json $(wildcard requirements.lock)
+	@echo "make lock: wrote requirements.lock ($$(grep -c == requirements.lock) pins)"
 
 ## make test: the test suite on the real stack (MuJoCo, iCub, QP solvers, NLopt)
 test: $(STAMP)
