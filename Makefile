@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 ARGS   ?=
 
-.PHONY: test table2 initial bench report clean lint lock
+.PHONY: test table2 initial bench peers report clean lint lock
 
 ## make initial: the start of each of the 12 initial sets (F_initial, feasibility, every margin), ~20 s
 initial: $(STAMP)
@@ -54,9 +54,22 @@ table2: $(STAMP)
 report: $(STAMP)
 	$(PY) -m bench.table2.html $(ARGS)
 
-## make bench: wall time of one roll-out against its bare physics
+## make bench: wall time of one roll-out against its bare physics, the stages, the QP backends, the peers
 bench: $(STAMP)
 	$(PY) -m bench.perf $(ARGS)
 
+## make peers: placo's rows of make bench's peer table, in their own .venv-peers (placo's boost wants
+## numpy < 2.4, the lock has 2.4): writes outputs/bench/peers.json, which make bench adds to perf.json
+PEERS := .venv-peers
+peers: $(PEERS)/.installed-stamp
+	ROS_PACKAGE_PATH=$$($(PEERS)/bin/python -c 'import icub_models, pathlib; print(pathlib.Path(icub_models.get_model_file("iCubNancy01")).parents[3])') \
+	    $(PEERS)/bin/python -m bench.perf.peers $(ARGS)
+
+$(PEERS)/.installed-stamp: pyproject.toml
+	$(PYTHON) -m venv $(PEERS)
+	$(PEERS)/bin/python -m pip install --quiet --upgrade pip
+	$(PEERS)/bin/python -m pip install --quiet -e ".[peers]"
+	touch $@
+
 clean:
-	rm -rf $(VENV) outputs multirun
+	rm -rf $(VENV) $(PEERS) outputs multirun

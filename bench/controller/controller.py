@@ -257,6 +257,18 @@ class HQPController(StackController):
             self._src_jac, self._src_err)
         self._python_tasks = [(t.fill, self._src_jac[s:s + t.n_source], self._src_err[s:s + t.n_source])
                               for t, s in zip(self.tasks, starts) if t.kind == PYTHON]
+        # A control step's rows in one compiled call (`control_rows`: the targets from the
+        # references, `task_rows`, `gather_rows`, `joint_bounds`), where no task is a PythonTask;
+        # the same calls as `level_rows` and `joint_bounds` make one by one.
+        self._follows = np.array([(i, axis, 0) for i, t in enumerate(self.tasks)
+                                  for axis, _ in getattr(t, "_follow_idx", ())], dtype=np.int64).reshape(-1, 3)
+        self._follow_names = [name for t in self.tasks for _, name in getattr(t, "_follow_idx", ())]
+        self._fused = None if self._python_tasks else (
+            table.position_targets, self._rows, self._gather,
+            (self._qpos, self.joint_qpos, self._q_low, self._q_high, self.limit_gain, self._dq_max,
+             self._dq_lo, self._dq_hi))
+        self._references: Mapping[str, np.ndarray] | None = None
+        self._reference_rows = np.zeros((0, 0))
 
     def _make_hierarchy(self, nv: int) -> Any:
         choice, options = self.hierarchy_choice, self.hierarchy_options
@@ -297,6 +309,32 @@ class HQPController(StackController):
         self.joint_bounds()
         return self.hierarchy.solve(self._levels, self._limit_rows)
 
+    def step(self, references: Mapping[str, np.ndarray], k: int) -> np.ndarray:
+        """One control period (see `StackController.step`): the rows and bounds prepared by
+        `prepare`, the hierarchy solved, the copy integrated."""
+        self.prepare(references, k)
+        self.integrate(self.hierarchy.solve(self._levels, self._limit_rows))
+        return self._qpos[self.joint_qpos]  # a copy (fancy indexing)
+
+    def prepare(self, references: Mapping[str, np.ndarray], k: int) -> None:
+        """Track the references at instant k and fill the levels' rows and the limits' bounds:
+        in one compiled call for a stack of built-in tasks, else task by task."""
+        if self._fused is None:
+            for task in self.tasks:
+                task.track(references, k)
+            self.level_rows()
+            self.joint_bounds()
+            return
+        if references is not self._references:  # a new roll-out: its references as one array
+            try:
+                self._reference_rows = np.array([references[name] for name in self._follow_names], dtype=float)
+            except KeyError as err:
+                raise BenchError(f"controller: unknown reference {err.args[0]!r} (known: {sorted(references)})") from None
+            self._follows[:, 2] = np.arange(len(self._follow_names))
+            self._references = references
+        targets, rows, gather, bounds = self._fused
+        control_rows(k, self._reference_rows, self._follows, targets, rows, gather, bounds)
+
 
 class WeightedController(StackController):
     """Soft priorities only: one QP whose tasks are weighted, level i scaled by
@@ -330,6 +368,18 @@ class WeightedController(StackController):
         if dq is None:
             raise BenchError(f"controller: the weighted QP has no solution ({self.solver})")
         return dq
+
+
+@njit(cache=True)
+def control_rows(k, references, follows, targets, rows, gather, bounds):
+    """A control step's rows and bounds in one compiled call: each followed target component
+    set from its reference at instant k (``follows`` rows: task, axis, reference row), then
+    `task_rows`, `gather_rows` and `joint_bounds` on their argument tuples, unchanged."""
+    for i in range(follows.shape[0]):
+        targets[follows[i, 0], follows[i, 1]] = references[follows[i, 2], k]
+    task_rows(*rows)
+    gather_rows(*gather)
+    joint_bounds(*bounds)
 
 
 @njit(cache=True)

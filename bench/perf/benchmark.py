@@ -16,6 +16,9 @@
 - `solver_rollouts`: one whole roll-out of the start with each backend (F, failure, levels
   re-solved by the controller's fallback solver, wall time): a backend can fail where its own
   trajectory leads, which the table above, sampled along daqp's, does not see.
+- `peers`: the peer table of `bench.perf.peers` (ours, mink, placo from `make peers`) along the
+  start's references: µs per control step (median, p90), the stack each ran, the largest
+  difference of its joint trajectory from ours.
 - `peer`: `mink.solve_ik` on the same tasks as one weighted QP (the soft stack), time per
   control step at the same states, beside ours (tasks + cascade).
 - `rollouts_per_s`: throughput of independent roll-outs on all cores (joblib, one problem per
@@ -50,6 +53,7 @@ from bench.config import load_config
 from bench.controller.cascade import Cascade
 from bench.controller.daqp_hierarchy import DaqpHierarchy
 from bench.controller.hierarchy import Levels, QPError, Rows
+from bench.perf import peers
 from bench.perf.profile import StageTimer, StepTimer
 from bench.pipeline import build
 
@@ -175,6 +179,23 @@ def peer_row(problem, states: list) -> dict:
             "ours_us_per_step": statistics.median(ours) * 1e6}
 
 
+def peer_table(problem, steps: int) -> dict:
+    """The peer table (`bench.perf.peers`): ours and mink along the start's references here,
+    placo's rows from outputs/bench/peers.json when `make peers` wrote it (its own venv)."""
+    mine, ours_q = peers.ours(problem, steps)
+    mine, ours_q = peers.ours(problem, steps)  # the second pass: every kernel loaded, caches warm
+    rows = {"ours": mine, "mink": peers.mink_peer(problem, steps, ours_q)}
+    table = {"steps": steps, "rows": rows}
+    if peers.PEERS_JSON.is_file():
+        other = json.loads(peers.PEERS_JSON.read_text())
+        for name, row in other["rows"].items():
+            if name.startswith("placo"):
+                rows[name] = {**row, "measured": other.get("measured"), "environment": "make peers (.venv-peers)"}
+    else:
+        table["placo"] = "not measured: run `make peers` (its own venv), then `make bench`"
+    return table
+
+
 def _worker(overrides: list[str], n: int, spread: float) -> tuple[int, float, float, int, int]:
     problem, _ = build(load_config(overrides))
     problem.simulate(problem.x0)
@@ -217,7 +238,7 @@ def grid_rollouts(n_feasible: int) -> dict[str, int]:
 
 
 def main(argv: list[str]) -> int:
-    opts = {"repeats": 5, "init": "all", "samples": 60, "grid_rollouts": 8, "feasible_starts": 12}
+    opts = {"repeats": 5, "init": "all", "samples": 60, "grid_rollouts": 8, "feasible_starts": 12, "peer_steps": 500}
     overrides = []
     for arg in argv:
         key, _, value = arg.partition("=")
@@ -264,6 +285,7 @@ def main(argv: list[str]) -> int:
         "solvers": solver_table(problem, states),
         "solver_rollouts": solver_rollouts(overrides),
         "peer": peer_row(problem, states),
+        "peers": peer_table(problem, opts["peer_steps"]),
         **tp,
         "full_table2_rollouts": total,
         "projected_full_table2_h": total / tp["rollouts_per_s"] / 3600,
@@ -293,6 +315,11 @@ def main(argv: list[str]) -> int:
                       for k, v in perf["solver_rollouts"].items()))
     print(f"peer: mink.solve_ik {perf['peer']['mink_solve_ik_us_per_step']:.0f} us per step, "
           f"ours (tasks + cascade) {perf['peer']['ours_us_per_step']:.0f} us")
+    for name, row in perf["peers"]["rows"].items():
+        print(f"  {name:26s} {row['us_per_step_median']:7.1f} us per control step (p90 {row['us_per_step_p90']:.1f}); "
+              f"max |q - ours| {row['max_joint_difference_rad']:.3g} rad; {row['stack']}")
+    if "placo" in perf["peers"]:
+        print(f"  placo: {perf['peers']['placo']}")
     print(f"throughput {tp['rollouts_per_s']:.2f} roll-outs/s on {tp['workers']} workers "
           f"(peak RSS {tp['peak_rss_mb_per_worker']:.0f} MB each); full Table II grid "
           f"({total} roll-outs) projected at {perf['projected_full_table2_h']:.1f} h")

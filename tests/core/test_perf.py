@@ -9,12 +9,12 @@ from bench.perf import benchmark as perf
 
 FIELDS = ("rollout_wall_s", "physics_floor_s", "ratio", "overhead_us_per_control_step", "breakdown_s", "solvers",
           "peer", "rollouts_per_s", "projected_full_table2_h", "projected_full_table2_h_with_falls", "far_points",
-          "peak_rss_mb_per_worker")
+          "peak_rss_mb_per_worker", "peers")
 
 
 def test_perf_json_has_every_field(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    assert perf.main(["repeats=1", "samples=2", "grid_rollouts=1"]) == 0
+    assert perf.main(["repeats=1", "samples=2", "grid_rollouts=1", "peer_steps=20"]) == 0
     data = json.loads((tmp_path / "outputs" / "bench" / "perf.json").read_text())
     for key in FIELDS:
         assert key in data, key
@@ -31,3 +31,9 @@ def test_perf_json_has_every_field(tmp_path, monkeypatch):
     assert data["physics_steps"] == 10 * data["control_steps"]
     assert 0 < data["far_points"]["simulated_fraction"] <= 1
     assert data["full_table2_rollouts"] == 12 * 2000 + 12 * 500 + 12 * 30 * 500
+    table = data["peers"]
+    assert set(table["rows"]) == {"ours", "mink"} and "make peers" in table["placo"]  # no peers.json here
+    for row in table["rows"].values():
+        assert row["steps"] == 20 and row["us_per_step_p90"] >= row["us_per_step_median"] > 0
+        assert row["stack"] and row["max_joint_difference_rad"] >= 0
+    assert table["rows"]["ours"]["max_joint_difference_rad"] == 0
