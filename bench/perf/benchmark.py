@@ -7,8 +7,8 @@
   the recorded joint references without the controller, only the `mj_step` calls timed (the
   box's mass added at the same step). Roll-out and floor are interleaved so that machine noise
   hits both alike; `ratio` = rollout_wall_s / physics_floor_s.
-- `breakdown_s`: seconds per roll-out in physics, kinematics and Jacobians (tasks and
-  integration), QP (with the limits' bounds), and bookkeeping (the rest), from a
+- `breakdown_s`: seconds per roll-out in physics, kinematics and Jacobians (the tasks' rows and
+  the limits' bounds, and the integration), QP, and bookkeeping (the rest), from a
   `bench.perf.profile.StageTimer` attached to another roll-out in the same rounds.
 - `solvers`: each QP backend of the cascade, and DAQP's native hierarchy, on the hierarchy
   problems of `samples` control steps of the roll-out: median time per control step and
@@ -258,9 +258,9 @@ def main(argv: list[str]) -> int:
         stages.append(breakdown(problem))
     steps = outcome.record.n_simulated
     wall, floor = statistics.median(walls), statistics.median(floors)
-    stage = {k: statistics.median(s.get(k, 0.0) for s in stages) for k in ("physics", "tasks", "bounds", "kinematics", "qp")}
+    stage = {k: statistics.median(s.get(k, 0.0) for s in stages) for k in ("physics", "tasks", "kinematics", "qp")}
     parts = {"physics": stage["physics"], "kinematics_and_jacobians": stage["tasks"] + stage["kinematics"],
-             "qp": stage["qp"] + stage["bounds"]}
+             "qp": stage["qp"]}
     parts["bookkeeping"] = max(wall - sum(parts.values()), 0.0)
     states = sample_problems(problem, opts["samples"])
     tp = throughput(overrides, opts["grid_rollouts"], 0.01)

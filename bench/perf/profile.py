@@ -1,7 +1,8 @@
 """Time a roll-out's stages by wrapping, on the instances, the methods that do them.
 
-A control step is `controller.level_rows` (tasks and Jacobians), `controller.joint_bounds`,
-the hierarchy's `solve` (the QPs) and `controller.integrate` (the kinematic copy's update);
+A control step of the strict controller is `controller.prepare` (the targets, the tasks'
+Jacobians and errors, the levels' rows, the limits' bounds), the hierarchy's `solve` (the QPs)
+and `controller.integrate` (the kinematic copy's update);
 a control period's physics is `rollout.physics_period`. `StageTimer.attach` replaces those
 bound methods by timed ones on the objects given, `detach` restores them: the library has no
 timing code of its own, and nothing is measured unless a timer is attached.
@@ -15,8 +16,7 @@ from typing import Any, Callable
 
 import mujoco
 
-STAGES = {"tasks": ("controller", "level_rows"), "bounds": ("controller", "joint_bounds"),
-          "qp": ("hierarchy", "solve"), "kinematics": ("controller", "integrate"),
+STAGES = {"tasks": ("controller", "prepare"), "qp": ("hierarchy", "solve"), "kinematics": ("controller", "integrate"),
           "physics": ("rollout", "physics_period")}
 
 
@@ -48,7 +48,7 @@ class StageTimer:
                   "hierarchy": getattr(rollout.controller, "hierarchy", None)}
         for stage in stages:
             name, method = STAGES[stage]
-            if owners[name] is not None:
+            if owners[name] is not None and hasattr(owners[name], method):
                 self.wrap(owners[name], method, stage)
         return self
 
