@@ -96,8 +96,8 @@ class QpsolversSolver(Backend):
 class DaqpSolver(Backend):
     """DAQP called directly: the same call `qpsolvers` makes for ``solver="daqp"`` (same
     packing of the bounds and rows, hence the same iterates and the same x), without its
-    per-call `Problem` object, dense unpacking and `Solution` bookkeeping — about 60 µs of the
-    ~90 µs a cascade level's QP cost through qpsolvers here. The constant arrays (lower bounds
+    per-call `Problem` object, dense unpacking and `Solution` bookkeeping, most of what a cascade
+    level's QP cost through qpsolvers (docs/performance.md). The constant arrays (lower bounds
     of G's rows, constraint senses) are kept per problem size, not rebuilt every 10 ms.
     ``options`` are DAQP settings (e.g. ``primal_tol``, ``iter_limit``).
     """

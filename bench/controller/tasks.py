@@ -17,7 +17,7 @@ Why not mink's own FrameTask, ComTask and PostureTask: the paper's tasks are com
 world frame (waist Z, CoM X, hand X and Z) with the others held, while mink's FrameTask weighs
 errors per axis of the moving frame (a body twist) and its ComTask tracks all three CoM axes;
 and the strict cascade evaluates every task at every 10 ms step of ~10^5 roll-outs, where
-mink's general SE(3) machinery costs 25-40 us per task against ~1 here.
+mink's general SE(3) machinery costs far more per task than these rows (docs/performance.md).
 
 A task of your own: subclass `PythonTask` and write its `fill` (the adapter: the controller
 runs it beside the compiled rows of the built-in tasks). A task that is a new combination of

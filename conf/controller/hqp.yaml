@@ -3,7 +3,7 @@
 # S1 of Eq. 4 forms the two top levels, untouched; below it, a postural task resolves the
 # redundancy S1 leaves (OpenSoT stacks end with one). Without it the damping term alone picks
 # the spare motion, the posture drifts with the path and F jumps by ~10 % for 5 mm of CoM-X
-# weight (see the README). Bare S1: controller=hqp_s1.
+# weight (docs/findings.md). Bare S1: controller=hqp_s1.
 _target_: bench.controller.controller.HQPController
 hierarchy: cascade       # the strict levels' solver: cascade (one QP per level through solver=) or daqp (DAQP's native hierarchy)
 stack: (l_foot + r_foot + head + waist) / (l_hand + r_hand + com) / posture
