@@ -162,6 +162,7 @@ def build(cfg: DictConfig) -> tuple[LiftProblem, dict[str, Any]]:
     problem = LiftProblem(
         rollout, cost, constraints, promps, list(task.optimized),
         OmegaConf.to_container(task.bounds), duration, float(task.hold_s), float(task.failure_margin),
+        x0_perturbation=OmegaConf.to_container(task.x0_perturbation) if task.get("x0_perturbation") else None,
     )
     diagnostics = instantiate(cfg.diagnostics, _convert_="all") if cfg.get("diagnostics") else None
     return problem, {"ratios": k_used, "robot_changes": robot.changes, "duration_s": duration,

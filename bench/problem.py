@@ -28,6 +28,14 @@ class Outcome:
     margins: dict[str, float]
 
 
+def perturbed_start(x0: np.ndarray, lower: np.ndarray, upper: np.ndarray, index: int, scale: float) -> np.ndarray:
+    """Start number `index` near `x0`: ``clip(x0 + scale * (upper - lower) * z, lower, upper)``
+    with ``z = numpy.random.default_rng(index).standard_normal(len(x0))``, the same z for every
+    initial set (scale 1e-6: a micrometre on the bounds' 1 m range)."""
+    z = np.random.default_rng(int(index)).standard_normal(len(x0))
+    return np.clip(x0 + float(scale) * (upper - lower) * z, lower, upper)
+
+
 class LiftProblem:
     """Black box of the lift (see `bench.optimize.BlackBox`).
 
@@ -42,12 +50,16 @@ class LiftProblem:
         hold_s: time the final reference is held after z = 1.
         failure_margin: added to the standing margin of a roll-out that failed (the physics
             diverged or a QP had no solution), so that it is infeasible with a reason.
+        x0_perturbation: ``{index: p, scale: s}`` (``task.x0_perturbation``): start from
+            `perturbed_start` of the mean weights instead of the mean weights themselves (a
+            deterministic optimizer's spread, ``grid.perturb_starts``); None or p = -1: the plain
+            start.
     """
 
     def __init__(self, rollout: Rollout, cost: EffortCost, constraints: LiftConstraints,
                  promps: Mapping[str, ProMP], optimized: Sequence[str],
                  bounds: Mapping[str, Sequence[float]], duration_s: float, hold_s: float,
-                 failure_margin: float):
+                 failure_margin: float, x0_perturbation: Mapping[str, float] | None = None):
         self.rollout = rollout
         self.cost = cost
         self.constraints = constraints
@@ -61,6 +73,9 @@ class LiftProblem:
         self.x0 = np.concatenate([self.promps[n].mean_w for n in self.optimized])
         self.lower = np.concatenate([np.full(s, float(bounds[n][0])) for n, s in zip(self.optimized, self._sizes)])
         self.upper = np.concatenate([np.full(s, float(bounds[n][1])) for n, s in zip(self.optimized, self._sizes)])
+        if x0_perturbation is not None and int(x0_perturbation.get("index", -1)) >= 0:
+            self.x0 = perturbed_start(self.x0, self.lower, self.upper, int(x0_perturbation["index"]),
+                                      float(x0_perturbation["scale"]))
         self.dim = len(self.x0)
         self.constraint_names = tuple(constraints.names)
         self.n_constraints = len(self.constraint_names)

@@ -367,6 +367,10 @@ RUN = Map(
                 "early_stop": Nullable(Map(fields={  # bench.rollout.EarlyStop has defaults
                     "tilt": Number(gt=0, unit="rad"), "root_height": Number(unit="m"),
                 })),
+                "x0_perturbation": Nullable(Map(required=("index", "scale"), fields={  # grid.perturb_starts
+                    "index": Int(ge=-1, what="an integer >= -1 (-1: the plain start)"),
+                    "scale": Number(ge=0, what="a number >= 0 (the perturbation's std, a fraction of each bound's range)"),
+                })),
             }),
         "robot": Plugin(own={"bench.robot.": {
             "urdf": Str(),
@@ -421,6 +425,7 @@ GRID = Map(
             "stochastic": Seq(Str()),
             "deterministic_seed": Int(ge=0),
             "budgets": Nullable(Map(values=Nullable(Int(ge=1)))),
+            "perturb_starts": Int(ge=0, what="an integer >= 0 (0: the deterministic optimizers' single plain start)"),
         }),
         "parallel": Map(required=("n_jobs",), fields={
             "n_jobs": Int(nonzero=True, what="an integer other than 0 (-1 = every core)"),

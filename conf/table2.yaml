@@ -17,6 +17,8 @@ grid:
     ags: null
     ccmaes: null
     cmaes: null
+  perturb_starts: 0          # N > 0: each deterministic optimizer runs from N starts x0 + eps instead of its one x0 (docs/table2.md)
+                             #   eps = 1e-6 (upper - lower) z, z ~ N(0, 1) seeded by the start's index p = 0..N-1 (task.x0_perturbation)
 
 parallel:
   n_jobs: -1                 # joblib: -1 = every core

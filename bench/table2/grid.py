@@ -5,6 +5,12 @@ A run's key is a hash of everything that changes its result: the run's fully res
 its seed and budget set; ``OmegaConf.to_yaml(resolve=True)``), the optimizer's name and the code
 version (`bench.table2.version.code_version`). A changed value anywhere makes a new key, so a
 cached run is never reused silently for a different setting.
+
+Perturbed starts (``grid.perturb_starts = N > 0``): a deterministic optimizer (one not in
+``grid.stochastic``) gives one sample per set, so it runs instead from N starts, each with
+``task.x0_perturbation: {index: p, scale: PERTURB_SCALE}`` (p = 0 .. N-1) added to its run config
+(`bench.problem.perturbed_start`); its key follows. Without perturbation the config has no such
+key, so a run has exactly the key it had before perturbed starts existed.
 """
 
 from __future__ import annotations
@@ -16,7 +22,7 @@ from typing import Sequence
 from hydra import compose, initialize_config_dir
 from hydra.errors import HydraException
 from hydra.utils import instantiate
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 from omegaconf.errors import OmegaConfBaseException
 
 from bench.config import CONF_DIR
@@ -24,6 +30,8 @@ from bench.errors import BenchError
 from bench.table2.settings import RUN_CONFIG
 
 KEY_LENGTH = 20  # hex digits of the sha256 kept in a key (80 bits)
+PERTURB_SCALE = 1.0e-6  # a perturbed start's std, a fraction of each weight's bound range (1 um on the 1 m ranges)
+PLAIN = -1  # the perturbation index of a plain start (x0 itself)
 
 
 @dataclass(frozen=True)
@@ -38,6 +46,8 @@ class RunSpec:
         key: the cache key (see the module doc).
         config_yaml: the run's fully resolved config, exactly what the worker builds.
         code_version: the code version in the key.
+        perturbation: the index p of a perturbed start (``task.x0_perturbation.index``), or
+            `PLAIN` (-1) for x0 itself.
     """
 
     optimizer: str
@@ -47,11 +57,12 @@ class RunSpec:
     key: str
     config_yaml: str
     code_version: str
+    perturbation: int = PLAIN
 
     @property
     def label(self) -> str:
-        """``optimizer/init/seed`` for logs."""
-        return f"{self.optimizer}/{self.init}/s{self.seed}"
+        """``optimizer/init/seed`` for logs (``/p<index>`` added for a perturbed start)."""
+        return f"{self.optimizer}/{self.init}/s{self.seed}" + (f"/p{self.perturbation}" if self.perturbation >= 0 else "")
 
     @property
     def max_rollouts(self) -> int:
@@ -96,8 +107,17 @@ def seeds_of(grid: DictConfig, optimizer: str) -> list[int]:
     return [int(grid.deterministic_seed)]
 
 
+def perturbations_of(grid: DictConfig, optimizer: str) -> list[int]:
+    """The start indices an optimizer runs from: 0..N-1 for a deterministic optimizer when
+    ``grid.perturb_starts = N > 0``, else [`PLAIN`]."""
+    n = int(grid.get("perturb_starts") or 0)
+    if n > 0 and optimizer not in {str(s) for s in grid.stochastic}:
+        return list(range(n))
+    return [PLAIN]
+
+
 def plan(grid_cfg: DictConfig, run_overrides: Sequence[str], code_version: str) -> list[RunSpec]:
-    """Every run of the grid, in grid order (optimizer, init, seed).
+    """Every run of the grid, in grid order (optimizer, init, seed, perturbed start).
 
     Composes ``conf/config.yaml`` once per (optimizer, init) and instantiates each optimizer
     once, so that a bad override fails here, in one line, before any run starts.
@@ -117,14 +137,18 @@ def plan(grid_cfg: DictConfig, run_overrides: Sequence[str], code_version: str) 
                     base = compose(config_name=RUN_CONFIG, overrides=[f"init={init}", f"optimizer={optimizer}", *run_overrides])
                     budget = _budget(grid, optimizer, base)
                     for seed in seeds_of(grid, optimizer):
-                        cfg = base.copy()
-                        cfg.seed = seed
-                        cfg.optimizer.budget = budget
-                        if i == 0 and seed == seeds_of(grid, optimizer)[0]:
-                            instantiate(cfg.optimizer)  # fail fast on bad optimizer settings
-                        text = OmegaConf.to_yaml(cfg, resolve=True)
-                        specs.append(RunSpec(optimizer, init, seed, budget, run_key(optimizer, text, code_version),
-                                             text, code_version))
+                        for p in perturbations_of(grid, optimizer):
+                            cfg = base.copy()
+                            cfg.seed = seed
+                            cfg.optimizer.budget = budget
+                            if p != PLAIN:
+                                with open_dict(cfg):
+                                    cfg.task.x0_perturbation = {"index": p, "scale": PERTURB_SCALE}
+                            if i == 0 and seed == seeds_of(grid, optimizer)[0] and p == perturbations_of(grid, optimizer)[0]:
+                                instantiate(cfg.optimizer)  # fail fast on bad optimizer settings
+                            text = OmegaConf.to_yaml(cfg, resolve=True)
+                            specs.append(RunSpec(optimizer, init, seed, budget, run_key(optimizer, text, code_version),
+                                                 text, code_version, p))
     except BenchError:
         raise
     except (HydraException, OmegaConfBaseException) as err:
