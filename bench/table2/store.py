@@ -4,8 +4,10 @@ Layout under ``out/runs/``::
 
     <key>/               a finished run (never partial): result.json, history.csv, config.yaml,
                          run.log, trajectory.csv.gz, trajectory_best.csv.gz, complete.json
-    .staging/<key>.<token>/   a run in progress (token = one grid invocation); renamed to <key>/
-                         when complete, deleted by the next invocation if its process died
+    .staging/<key>.<token>/   a run in progress (token = one grid invocation), with owner.json
+                         (host, pid, token of the process writing it); renamed to <key>/ when
+                         complete. The next invocation deletes it only if its owner is on the
+                         same host and dead, or on another host and silent for ``stale_s``
     .failed/<key>/       the last failed attempt of a run (reason.json, run.log); retried by the
                          next invocation, removed once the run succeeds
 
@@ -13,18 +15,28 @@ A run folder counts only with its ``complete.json`` marker, which is written las
 is renamed into place in one ``os.rename`` (atomic on POSIX), so a kill at any instant leaves
 either no folder or a complete one. Files written outside the run folders (runs.csv, tables,
 figures) go through `atomic_write_bytes` / `atomic_write_text`.
+
+Several machines may share the store (a shared filesystem): commits and failures are renames
+within ``runs/``; the grid's lock (``runs/.lock``) is a file created exclusively, holding its
+owner's host, pid and token and a heartbeat the owner rewrites every few seconds, so that a
+second grid is refused from any machine while the owner lives (on its host: its pid exists;
+elsewhere: its heartbeat is younger than ``stale_s``).
 """
 
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import json
 import os
 import shutil
+import socket
 import tempfile
+import threading
+import time
+import uuid
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 from bench.errors import BenchError
 
@@ -35,6 +47,8 @@ PROGRESS = "progress"
 STAGING = ".staging"
 FAILED = ".failed"
 LOCK = ".lock"
+OWNER = "owner.json"
+STALE_S = 300.0  # a lock or staging folder of another host without a heartbeat for this long is abandoned
 FILE_MODE = 0o666  # before the umask, as open() would create them
 _UMASK = os.umask(0)
 os.umask(_UMASK)
@@ -99,12 +113,21 @@ class RunStore:
         """Where runs in progress are written."""
         return self.root / STAGING
 
-    def staging(self, key: str, token: str) -> Path:
-        """A fresh, empty staging folder for one attempt at a run."""
-        path = self.staging_root() / f"{key}.{token}"
+    def staging_path(self, key: str, token: str) -> Path:
+        """The staging folder of invocation `token`'s attempt at run `key` (it may not exist)."""
+        return self.staging_root() / f"{key}.{token}"
+
+    def staging(self, key: str, token: str, pid: int | None = None) -> Path:
+        """A fresh staging folder for one attempt at a run, holding only its owner.json (this
+        host, `pid` (default: this process), `token`): created under a temporary name and
+        renamed, so that a staging folder never lacks its owner."""
+        path = self.staging_path(key, token)
         if path.exists():
             shutil.rmtree(path)
-        path.mkdir(parents=True)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".new-{key}."))
+        (tmp / OWNER).write_text(json.dumps(this_owner(token, pid)) + "\n")
+        os.rename(tmp, path)
         return path
 
     def commit(self, staging: Path, key: str, marker: dict) -> bool:
@@ -136,23 +159,44 @@ class RunStore:
     def fail(self, staging: Path, key: str, reason: dict) -> None:
         """Keep a failed attempt (its log and reason) under .failed/<key>, replacing an older one."""
         (staging / REASON).write_text(json.dumps(reason, indent=2) + "\n")
+        (staging / PROGRESS).unlink(missing_ok=True)
         target = self.root / FAILED / key
         target.parent.mkdir(parents=True, exist_ok=True)
         if target.exists():
             shutil.rmtree(target)
         os.rename(staging, target)
 
+    def lost(self, key: str, token: str, reason: dict) -> None:
+        """Record a failed attempt whose process could not do it (killed, timed out, its
+        machine gone): its staging folder (if any) is moved to .failed/<key> with `reason`; a
+        reason this attempt already left there (its supervisor's, more precise) is kept."""
+        staging = self.staging_path(key, token)
+        if staging.is_dir():
+            with contextlib.suppress(OSError):
+                self.fail(staging, key, reason)
+            return
+        earlier = self.failure(key)
+        if earlier is not None and earlier.get("token") == token:
+            return
+        path = self.staging(key, token)
+        with contextlib.suppress(OSError):
+            self.fail(path, key, reason)
+
     def failure(self, key: str) -> dict | None:
         """The reason of a run's last failed attempt, or None."""
         path = self.root / FAILED / key / REASON
         return json.loads(path.read_text()) if path.is_file() else None
 
-    def clean_staging(self) -> int:
-        """Delete every staging folder (attempts of grid processes that died); the count."""
+    def clean_staging(self, stale_s: float = STALE_S) -> int:
+        """Delete the staging folders of attempts whose process died; the count. A folder is
+        stale when it has no owner.json (not written by this module, or a half-made one), when
+        its owner is on this host and its process is gone, or when its owner is on another
+        host and the folder has had no heartbeat (owner.json or progress touched) for
+        `stale_s`: a run in flight on another machine keeps its folder."""
         root = self.staging_root()
         if not root.is_dir():
             return 0
-        stale = [p for p in root.iterdir() if p.is_dir()]
+        stale = [p for p in root.iterdir() if p.is_dir() and not staging_alive(p, stale_s)]
         for path in stale:
             shutil.rmtree(path, ignore_errors=True)
         return len(stale)
@@ -168,22 +212,175 @@ class RunStore:
                 out[path.parent.name.rsplit(".", 1)[0]] = int(path.read_text() or 0)
         return out
 
-    @contextlib.contextmanager
-    def locked(self) -> Iterator[None]:
-        """Hold the folder's lock: one grid process at a time per results folder."""
-        self.root.mkdir(parents=True, exist_ok=True)
-        path = self.root / LOCK
-        fh = open(path, "w")  # not inherited by child processes (PEP 446)
+    def lock_path(self) -> Path:
+        """The grid's lock file."""
+        return self.root / LOCK
+
+    def lock_owner(self) -> dict | None:
+        """The lock's content (host, pid, token, heartbeat), or None when nobody holds it."""
         try:
+            data = json.loads(self.lock_path().read_text())
+        except (OSError, ValueError):
+            return None
+        return data if isinstance(data, dict) else None
+
+    @contextlib.contextmanager
+    def locked(self, token: str | None = None, stale_s: float = STALE_S,
+               heartbeat_s: float | None = None) -> Iterator[str]:
+        """Hold the folder's lock: one grid at a time per results folder, from any machine
+        sharing it. Yields the lock's token (the grid's workers check it to know their grid
+        is alive). A thread rewrites the heartbeat every `heartbeat_s` (default stale_s / 10).
+
+        Raises:
+            BenchError: a live owner holds the lock (on this host: its process exists; on
+                another: its heartbeat is younger than `stale_s`).
+        """
+        self.root.mkdir(parents=True, exist_ok=True)
+        token = token or f"{os.getpid()}-{uuid.uuid4().hex[:8]}"
+        path = self.lock_path()
+        owner = this_owner(token)
+        for _ in range(5):
+            tmp = path.with_name(f"{path.name}.new-{token}")
+            tmp.write_text(json.dumps({**owner, "heartbeat": time.time()}) + "\n")
             try:
-                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                raise BenchError(f"{self.root}: another table2 grid is running on this folder ({path} is locked)") from None
-            fh.write(f"{os.getpid()}\n")
-            fh.flush()
-            yield
+                os.link(tmp, path)  # an exclusive create with its content (atomic, NFS included)
+            except FileExistsError:
+                held = self.lock_owner()
+                if _lock_held(path, held, stale_s):
+                    raise BenchError(f"{self.root}: another table2 grid is running on this folder ({path} is locked "
+                                     f"by {_who(path, held)}; remove the file if you are sure it is not)") from None
+                _take_over(path, held)
+                continue
+            finally:
+                tmp.unlink(missing_ok=True)
+            break
+        else:
+            raise BenchError(f"{self.root}: could not take the lock {path}")
+        stop = threading.Event()
+        period = heartbeat_s if heartbeat_s is not None else max(0.5, min(10.0, stale_s / 10))
+
+        def beat() -> None:
+            while not stop.wait(period):
+                if (self.lock_owner() or {}).get("token") != token:
+                    return  # taken from us (removed by hand): nothing to refresh
+                with contextlib.suppress(OSError):
+                    atomic_write_text(path, json.dumps({**owner, "heartbeat": time.time()}) + "\n")
+
+        thread = threading.Thread(target=beat, name="table2-lock-heartbeat", daemon=True)
+        thread.start()
+        try:
+            yield token
         finally:
-            fh.close()
+            stop.set()
+            thread.join()
+            if (self.lock_owner() or {}).get("token") == token:
+                with contextlib.suppress(FileNotFoundError):
+                    path.unlink()
+
+
+HOST = socket.gethostname()
+
+
+def this_owner(token: str, pid: int | None = None) -> dict:
+    """Who holds a lock or writes a staging folder: host, pid (default: this process), the
+    process's start time (to tell a reused pid), token."""
+    pid = os.getpid() if pid is None else int(pid)
+    return {"host": HOST, "pid": pid, "start": process_start(pid), "token": token}
+
+
+def process_start(pid: int) -> str:
+    """The start time of process `pid` in clock ticks since boot (Linux /proc; "" elsewhere)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return ""
+    return stat.rpartition(")")[2].split()[19]
+
+
+def pid_alive(pid: int, start: str = "") -> bool:
+    """Process `pid` exists on this host (and, if `start` is known, is the same process)."""
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        pass  # another user's process: it exists
+    if start:
+        now = process_start(pid)
+        return now == "" or now == start
+    return True
+
+
+def owner_alive(owner: dict, age_s: float, stale_s: float = STALE_S) -> bool:
+    """An owner holds on: on this host, its process exists; on another host, the heartbeat
+    (a file's age, `age_s`) is younger than `stale_s`."""
+    if owner.get("host") == HOST:
+        return pid_alive(int(owner.get("pid") or 0), str(owner.get("start") or ""))
+    return age_s < stale_s
+
+
+def _age(path: Path) -> float:
+    try:
+        return max(0.0, time.time() - path.stat().st_mtime)
+    except OSError:
+        return float("inf")
+
+
+def staging_alive(path: Path, stale_s: float = STALE_S) -> bool:
+    """A staging folder of a run still in flight (see `RunStore.clean_staging`)."""
+    try:
+        owner = json.loads((path / OWNER).read_text())
+    except (OSError, ValueError):
+        return False
+    age = min(_age(path / OWNER), _age(path / PROGRESS), _age(path))
+    return isinstance(owner, dict) and owner_alive(owner, age, stale_s)
+
+
+def heartbeat(staging: Path) -> None:
+    """Show that a staging folder's run is alive (its owner.json touched)."""
+    with contextlib.suppress(OSError):
+        os.utime(staging / OWNER)
+
+
+def _lock_held(path: Path, held: dict | None, stale_s: float) -> bool:
+    """A lock file whose owner is alive. A file that is not this module's (an older grid's
+    bare pid) holds while that pid lives on this host, or while it is younger than a few seconds."""
+    if held is not None:
+        return owner_alive(held, _age(path), stale_s)
+    try:
+        text = path.read_text().strip()
+    except OSError:
+        return False
+    if text.isdigit():
+        return pid_alive(int(text))
+    return _age(path) < 10.0
+
+
+def _who(path: Path, held: dict | None) -> str:
+    if held is None:
+        return f"'{path.read_text().strip()[:40]}'" if path.exists() else "another process"
+    return f"pid {held.get('pid')} on {held.get('host')}"
+
+
+def _take_over(path: Path, judged: dict | None) -> None:
+    """Remove the lock judged stale (`judged`), unless another process replaced it meanwhile:
+    it is renamed away first (one process wins), checked, and put back if it changed."""
+    aside = path.with_name(f"{path.name}.stale-{uuid.uuid4().hex[:8]}")
+    try:
+        os.rename(path, aside)
+    except FileNotFoundError:
+        return
+    try:
+        moved = json.loads(aside.read_text())
+    except (OSError, ValueError):
+        moved = None
+    if judged is not None and moved is not None and moved.get("token") != judged.get("token"):
+        with contextlib.suppress(OSError):
+            os.link(aside, path)  # a new owner took it meanwhile: give it back (fails if yet another did)
+    with contextlib.suppress(OSError):
+        aside.unlink()
 
 
 def write_progress(staging: Path, n: int) -> None:
