@@ -21,11 +21,25 @@ grid:
                              #   eps = 1e-6 (upper - lower) z, z ~ N(0, 1) seeded by the start's index p = 0..N-1 (task.x0_perturbation)
 
 parallel:
-  n_jobs: -1                 # joblib: -1 = every core
-  backend: loky              # joblib backend (loky; others later)
+  backend: loky              # where runs execute: loky (this machine) | dask | submitit (Slurm) | ray | sequential (in the grid process, debugging); docs/distributed.md
+  n_jobs: -1                 # runs at a time on this machine (loky workers, the Dask LocalCluster's workers, local submitit jobs, local Ray CPUs); -1 = every core
+  address: null              # dask: tcp://host:port of a running scheduler; ray: a cluster's address or auto (null: start a local one of n_jobs workers)
+  cluster: slurm             # submitit: slurm | local (the same jobs on this machine, without Slurm)
+  run_timeout_s: null        # a run's process still running after this many seconds is killed, the run failed (null: no limit; not with sequential)
   progress_every: 10         # a run notes its roll-out count for the progress bar every N roll-outs
   refresh_s: 2.0             # seconds between two refreshes of the grid's progress bar
   exit_with_parent: false    # Linux: die with the launching process (make sets it: kill -9 of make ends the grid)
+  numba_cache_dir: auto      # NUMBA_CACHE_DIR of the runs: auto = numba's default (beside the sources) on a local disk, a node-local <tmp>/bench-numba-<uid> when the checkout is on a network filesystem; null = numba's default; or a folder
+  stale_s: 300               # a lock or a staging folder whose owner is on another machine is abandoned after this long without a heartbeat
+  slurm:                     # submitit's jobs (one per run, a job array on Slurm)
+    folder: null             # job files and logs (null: <out>/submitit); on Slurm a shared folder
+    partition: null          # Slurm partition (null: the cluster's default)
+    timeout_min: 60          # a job's time limit (raised to run_timeout_s + 2 min when that is longer)
+    array_parallelism: 64    # jobs of the array running at once
+    cpus_per_task: 1
+    mem_gb: 4
+    poll_s: null             # seconds between two looks at the jobs (null: 0.5 local, 10 on Slurm)
+    additional: {}           # any other sbatch option, e.g. {account: myproj, qos: normal}
 
 out: outputs/table2          # results folder; finished runs are cached in out/runs/<key>/
 

@@ -1,8 +1,12 @@
-"""Fan the grid's runs out with joblib, skipping cached ones, with one progress bar.
+"""Fan the grid's runs out to a backend, skipping cached ones, with one progress bar.
 
 `run_grid(specs, store, parallel)` returns one runs.csv row per spec, in grid order: cached
-runs are read from the store, the others run in joblib workers (`bench.table2.worker.execute`,
-longest first), each committing its own folder. The bar counts roll-outs (each run weighs its
+runs are read from the store, the others are submitted, longest first, to the backend
+``parallel.backend`` names (`bench.table2.backends`: loky, Dask, submitit, Ray, sequential),
+each run committing its own folder. One loop for every backend: submit every run, take the
+outcomes as they complete (a row, or what happened to the worker: recorded as the run's
+failure), update the bar and the logs, summarize the failures (the next launch retries them).
+The bar counts roll-outs (each run weighs its
 ``budget + 1``, the most it can take; a run that ends early, e.g. CCMA-ES's
 ``infeasible_start``, completes its weight at once) and refreshes from the progress notes of
 the runs in flight, so its ETA is over the whole remaining grid.
@@ -15,8 +19,6 @@ resumed over several sessions thus keeps its compute history; report.md summariz
 
 from __future__ import annotations
 
-import ctypes
-import ctypes.util
 import json
 import logging
 import os
@@ -25,38 +27,31 @@ import subprocess
 import sys
 import threading
 import time
-import uuid
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
-from joblib import Parallel, delayed
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from bench.errors import BenchError
 from bench.table2.grid import RunSpec
-from bench.table2.store import RunStore, atomic_write_text
-from bench.table2.worker import FAILED, RunTask, execute, failed_row, row_of
+from bench.table2.store import HOST, STALE_S, RunStore, atomic_write_text
+from bench.table2.worker import FAILED, RunTask, die_with_parent, failed_row, row_of
+
 
 class GridInterrupted(BenchError):
-    """A worker process died: the grid stopped; finished runs are kept (run again to resume)."""
+    """The grid could not go on (its backend failed); finished runs are kept (run again to resume)."""
+
+
 SESSIONS = "sessions.jsonl"
 FREEZE = "environment-freeze-{code}.txt"  # one per code version: what rebuilds its environment
-LOCAL_BACKENDS = ("loky", "multiprocessing")  # workers are child processes of the grid process
-PR_SET_PDEATHSIG = 1  # prctl(2) option: signal this process when its parent dies
 
 
 def exit_with_parent() -> bool:
     """Linux: have the kernel kill this process (SIGKILL) when its parent dies, so that a
     ``kill -9`` of ``make`` ends the grid too (its workers then stop on their own). Returns
     whether it could be arranged."""
-    if not sys.platform.startswith("linux"):
-        return False
-    try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
-        ok = libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
-    except (OSError, AttributeError):
-        return False
+    ok = die_with_parent()
     if ok and os.getppid() == 1:  # the parent died before prctl took effect
         os.kill(os.getpid(), signal.SIGKILL)
     return ok
@@ -159,18 +154,21 @@ def read_sessions(out: Path) -> list[dict]:
 
 
 def run_grid(specs: Sequence[RunSpec], store: RunStore, parallel: DictConfig, out: Path,
-             environment: dict | None = None) -> list[dict]:
+             environment: dict | None = None, store_settings: DictConfig | dict | None = None) -> list[dict]:
     """Every run's runs.csv row, in the order of `specs`; runs not in the store are done now.
-    `environment` (code and package versions) goes into the session's start line.
+    `environment` (code and package versions) goes into the session's start line;
+    `store_settings` (the grid's ``store`` section; default: the one beside `parallel` in its
+    config) lets every worker recompute the code version and refuse a mismatch.
 
     Raises:
-        BenchError: a worker process died (finished runs are kept: run again to resume), or
-            another grid holds the results folder's lock.
+        BenchError: another grid holds the results folder's lock (from any machine), or the
+            backend cannot start (its optional extra missing).
     """
     glog = _grid_log(out)
     rows: dict[str, dict] = {}
-    with store.locked():
-        stale = store.clean_staging()
+    stale_s = float(parallel.get("stale_s", STALE_S))
+    with store.locked(stale_s=stale_s) as token:
+        stale = store.clean_staging(stale_s)
         todo = [s for s in specs if not store.is_complete(s.key)]
         for s in specs:
             if store.is_complete(s.key):
@@ -181,51 +179,95 @@ def run_grid(specs: Sequence[RunSpec], store: RunStore, parallel: DictConfig, ou
               f"logs in {store.root}/<key>/run.log and {out / 'table2.log'}", file=sys.stderr, flush=True)
         if todo:
             note_session(out, "start", runs=len(specs), cached=len(specs) - len(todo), todo=len(todo),
-                         n_jobs=int(parallel.n_jobs), **(environment or {}))
+                         n_jobs=int(parallel.n_jobs), backend=str(parallel.backend), **(environment or {}))
             write_freeze(out, str((environment or {}).get("code_version", "unknown")))
-            _execute(order_longest_first(todo), store, parallel, rows, glog, out)
+            settings = _store_settings(parallel, store_settings)
+            _execute(order_longest_first(todo), store, parallel, rows, glog, out, token, settings)
     return [rows[s.key] for s in specs]
 
 
-def _execute(todo: list[RunSpec], store: RunStore, parallel: DictConfig, rows: dict[str, dict],
-             glog: logging.Logger, out: Path) -> None:
-    from joblib.externals.loky.process_executor import TerminatedWorkerError
+def _store_settings(parallel: DictConfig, given: DictConfig | dict | None) -> dict | None:
+    """The grid's store settings as plain data (given, or the ``store`` beside ``parallel``)."""
+    if given is None:
+        parent = parallel._get_parent() if isinstance(parallel, DictConfig) else None
+        given = parent.get("store") if isinstance(parent, DictConfig) else None
+    if given is None:
+        return None
+    plain = OmegaConf.to_container(given, resolve=True) if isinstance(given, DictConfig) else dict(given)
+    return plain if isinstance(plain, dict) else None
 
-    token = f"{os.getpid()}-{uuid.uuid4().hex[:8]}"
-    by_key = {s.key: s for s in todo}
+
+def _task(spec: RunSpec, store: RunStore, parallel: DictConfig, token: str, settings: dict | None) -> RunTask:
+    timeout = parallel.get("run_timeout_s")
+    return RunTask(spec, str(store.root.resolve()), token, int(parallel.progress_every), grid_pid=os.getpid(),
+                   grid_host=HOST, run_timeout_s=None if timeout is None else float(timeout), store=settings,
+                   numba_cache_dir=None if parallel.get("numba_cache_dir") is None else str(parallel.numba_cache_dir),
+                   stale_s=float(parallel.get("stale_s", STALE_S)))
+
+
+def _execute(todo: list[RunSpec], store: RunStore, parallel: DictConfig, rows: dict[str, dict],
+             glog: logging.Logger, out: Path, token: str, settings: dict | None) -> None:
+    from bench.table2.backends import make_backend, record_lost
+
     bar = _Bar(store, token, {s.key: s.max_rollouts for s in todo}, float(parallel.refresh_s), len(rows))
-    local = str(parallel.backend) in LOCAL_BACKENDS
-    tasks = [RunTask(s, str(store.root), token, int(parallel.progress_every), os.getpid(), local) for s in todo]
+    tasks = [_task(s, store, parallel, token, settings) for s in todo]
     t0 = time.perf_counter()
+    backend = None
+    failures: list[tuple[RunSpec, str]] = []
     try:
-        results = Parallel(n_jobs=int(parallel.n_jobs), backend=str(parallel.backend),
-                           return_as="generator_unordered")(delayed(execute)(t) for t in tasks)
-        for row in results:
-            spec = by_key[row["key"]]
+        backend = make_backend(parallel, out)
+        for task in tasks:
+            backend.submit(task)
+        for outcome in backend.as_completed():
+            spec = outcome.task.spec
+            row = outcome.row
+            if row is None:  # the worker could not say: record it for the run
+                row = record_lost(store, outcome.task, str(outcome.error), round(time.perf_counter() - t0, 1))
             rows[spec.key] = row
             failed = row["status"] == FAILED
             bar.finished(spec.key, failed)
             if failed:
+                failures.append((spec, str(row["reason"])))
                 glog.info("FAILED %s key=%s: %s", spec.label, spec.key, row["reason"])
-                bar.bar.write(f"table2: {spec.label} failed: {row['reason']} (log: {store.root}/.failed/{spec.key}/run.log)")
+                bar.bar.write(f"table2: {spec.label} failed: {row['reason']} "
+                              f"(log: {store.root}/.failed/{spec.key}/run.log)")
             else:
                 glog.info("done %s key=%s F_best=%s feasible_best=%s status=%s %.1f s", spec.label, spec.key,
                           row["F_best"], row["feasible_best"], row["status"], row["wall_s"])
-    except TerminatedWorkerError as err:
-        raise GridInterrupted(f"a worker process died ({str(err).splitlines()[0]}); finished runs are kept: "
-                              "run the same command again to do the rest") from None
+    except BaseException:
+        if backend is not None:
+            backend.cancel()
+        raise
     finally:
-        interrupted = sys.exc_info()[0] is not None  # leaving by an exception (Ctrl-C, SIGTERM, a dead worker)
+        interrupted = sys.exc_info()[0] is not None  # leaving by an exception (Ctrl-C, SIGTERM, a backend's failure)
+        if backend is not None:
+            backend.close()
         bar.close()
         done = [rows[s.key] for s in todo if s.key in rows]
         elapsed = time.perf_counter() - t0
         n_roll = sum(int(r["n_evaluations"] or 0) for r in done)
         line = (f"executed {len(done)} runs, {n_roll} roll-outs in {elapsed:.1f} s "
-                f"({n_roll / elapsed if elapsed > 0 else 0:.2f} roll-outs/s with n_jobs={parallel.n_jobs})")
+                f"({n_roll / elapsed if elapsed > 0 else 0:.2f} roll-outs/s with n_jobs={parallel.n_jobs}, "
+                f"backend {parallel.backend})")
         glog.info(line)
         print(f"table2: {line}", file=sys.stderr, flush=True)
-        note_session(out, "end", executed=len(done), rollouts=n_roll, wall_s=round(elapsed, 1),
-                     **({"interrupted": True} if interrupted else {}))
+        extra = {**({"failed": len(failures)} if failures else {}), **({"interrupted": True} if interrupted else {})}
+        note_session(out, "end", executed=len(done), rollouts=n_roll, wall_s=round(elapsed, 1), **extra)
     missing = [s for s in todo if s.key not in rows]
-    for s in missing:  # cannot happen with joblib's contract; never let a run vanish silently
-        rows[s.key] = failed_row(s, "no result returned by the worker", 0.0)
+    for s in missing:  # a backend that lost a run without a word: never let a run vanish silently
+        rows[s.key] = failed_row(s, "no result returned by the backend", 0.0)
+        failures.append((s, "no result returned by the backend"))
+    if failures:
+        summary = f"{len(failures)} of {len(todo)} runs failed; the next launch retries only them:"
+        glog.info(summary)
+        print(f"table2: {summary}", file=sys.stderr)
+        for spec, reason in failures:
+            glog.info("  %s: %s", spec.label, reason)
+            print(f"  {spec.label}: {reason}", file=sys.stderr)
+        sys.stderr.flush()
+
+
+def failed_count(rows: Sequence[dict]) -> int:
+    """Runs of the grid whose status is failed (the exit status of ``make table2`` is non-zero
+    when there are any)."""
+    return sum(1 for r in rows if r.get("status") == FAILED)

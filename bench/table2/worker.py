@@ -1,9 +1,15 @@
-"""One run of the grid, in a worker process: build, optimize, write, commit.
+"""One run of the grid, in its own process: build, optimize, write, commit.
 
 `execute(task)` builds the problem from the run's resolved config, runs the optimizer with
 `bench.optimize.run_optimizer`, writes the run's files into a staging folder and commits it
 into the store (`bench.table2.store`). It never raises: a run that fails is kept under
 ``.failed/`` with its reason and reported as a row with ``status = "failed"``.
+
+Every backend but ``sequential`` runs each run in a process of its own,
+``python -m bench.table2.worker TASK ROW`` (`main`), started and watched by a supervisor in the
+backend's worker (`bench.table2.backends.supervise`): it reads the pickled `RunTask`, runs
+`execute` and writes the row as JSON. It dies with the process that started it (Linux's
+``PR_SET_PDEATHSIG``; elsewhere at its next progress note).
 
 Files of a finished run (``out/runs/<key>/``):
 
@@ -20,21 +26,27 @@ Files of a finished run (``out/runs/<key>/``):
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+import json
 import logging
 import math
 import os
+import pickle
 import shutil
 import signal
+import sys
 import threading
 import time
 import traceback
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
 
 from bench.results import F_MISMATCH_RTOL, TRAJECTORY_FORMAT  # noqa: F401 (kept importable from here)
 from bench.table2.grid import RunSpec
-from bench.table2.store import PROGRESS, RunStore, write_progress
+from bench.table2.store import HOST, PROGRESS, RunStore, atomic_write_text, write_progress
 
 #: The columns of runs.csv that come from result.json, in order.
 RUN_FIELDS = (
@@ -42,23 +54,44 @@ RUN_FIELDS = (
     "F_best", "feasible_best", "improvement", "status", "wall_s",
 )
 FAILED = "failed"
-ORPHAN_EXIT = 3  # exit status of a worker whose grid process died
+ORPHAN_EXIT = 3  # exit status of a run's process whose supervisor (or grid process) died
+PR_SET_PDEATHSIG = 1  # prctl(2) option: signal this process when its parent dies
 
 
 @dataclass(frozen=True)
 class RunTask:
-    """What a worker needs for one run (picklable)."""
+    """What a worker needs for one run (picklable: it travels to other machines).
+
+    Attributes:
+        spec: the run.
+        runs_root: the store (``out/runs``), on a filesystem every worker sees.
+        token: the grid invocation's token (its staging folders' suffix and its lock's token).
+        progress_every: roll-outs between two progress notes (and checks that the run is wanted).
+        grid_pid, grid_host: the grid process.
+        run_timeout_s: the run's process is killed past this wall time (None: never).
+        store: the grid's ``store`` settings (plain data): the worker recomputes the code
+            version with them and refuses a run keyed by another (None: no check).
+        numba_cache_dir: NUMBA_CACHE_DIR of the run's process (None: numba's default).
+        stale_s: a grid on another host without a heartbeat for this long is gone.
+        parent_pid: set by the supervisor for the run's process: the process it must outlive
+            (0: the run is done in the grid process itself).
+    """
 
     spec: RunSpec
     runs_root: str
     token: str
     progress_every: int
-    grid_pid: int = 0  # the grid process
-    local_workers: bool = False  # workers are children of the grid process (loky, multiprocessing)
+    grid_pid: int = 0
+    grid_host: str = HOST
+    run_timeout_s: float | None = None
+    store: dict | None = None
+    numba_cache_dir: str | None = None
+    stale_s: float = 300.0
+    parent_pid: int = 0
 
     def orphaned(self) -> bool:
-        """A local worker whose grid process died (it was re-parented)."""
-        return self.local_workers and os.getpid() != self.grid_pid and os.getppid() != self.grid_pid
+        """The run's own process, whose supervisor died (it was re-parented)."""
+        return self.parent_pid != 0 and os.getppid() != self.parent_pid
 
 
 def row_of(result: dict, key: str, reason: str = "") -> dict:
@@ -116,6 +149,19 @@ def handle_stop_signals() -> None:
         return  # signal handlers belong to the main thread (a grid run from a thread keeps Python's)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, stop_on_signal)
+
+
+def die_with_parent() -> bool:
+    """Linux: have the kernel kill this process (SIGKILL) when its parent dies (strictly: when
+    the thread that started it ends). Returns whether it could be arranged."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        ok = libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+    return bool(ok)
 
 
 def _stop_requested() -> None:
@@ -192,7 +238,7 @@ def execute(task: RunTask) -> dict:
     spec = task.spec
     if task.orphaned():
         os._exit(ORPHAN_EXIT)  # a task queued before the grid process died: nobody waits for it
-    if os.getpid() != task.grid_pid:
+    if os.getpid() != task.grid_pid and threading.current_thread() is threading.main_thread():
         # Ctrl-C reaches the whole process group. A KeyboardInterrupt raised inside an
         # optimizer's C callback could end the run early and be committed as complete; the grid
         # process handles Ctrl-C instead and terminates its workers (nothing is committed).
@@ -201,7 +247,8 @@ def execute(task: RunTask) -> dict:
     staging = store.staging(spec.key, task.token)
     log = _logger(staging / "run.log", spec.key)
     t0 = time.perf_counter()
-    log.info("run %s key=%s budget=%d code=%s pid=%d", spec.label, spec.key, spec.budget, spec.code_version, os.getpid())
+    log.info("run %s key=%s budget=%d code=%s host=%s pid=%d", spec.label, spec.key, spec.budget, spec.code_version,
+             HOST, os.getpid())
     try:
         summary = _run(task, staging, log)
         _stop_requested()  # the run may have been cut short by the interrupt: never commit it
@@ -220,8 +267,27 @@ def execute(task: RunTask) -> dict:
         _close(log)
         wall = time.perf_counter() - t0
         try:
-            store.fail(staging, spec.key, {"key": spec.key, "label": spec.label, "reason": reason,
-                                           "traceback": traceback.format_exc(), "wall_s": wall})
+            store.fail(staging, spec.key, {"key": spec.key, "label": spec.label, "reason": reason, "token": task.token,
+                                           "host": HOST, "traceback": traceback.format_exc(), "wall_s": wall})
         except OSError:
             pass
         return failed_row(spec, reason, wall)
+
+
+def main(argv: Sequence[str]) -> int:
+    """``python -m bench.table2.worker TASK ROW``: the run's own process. Reads the pickled
+    `RunTask` from TASK, does the run (`execute`) and writes its runs.csv row to ROW (JSON).
+    Exits at once, writing nothing, if the process that started it is already gone."""
+    task_path, row_path = argv
+    die_with_parent()
+    with open(task_path, "rb") as fh:
+        task: RunTask = pickle.load(fh)
+    if task.orphaned():
+        os._exit(ORPHAN_EXIT)
+    row = execute(task)
+    atomic_write_text(Path(row_path), json.dumps(row))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
