@@ -41,13 +41,14 @@ Robustness:
   infeasible.
 - Bounds active at a higher level often pin a lower level's feasible set to (nearly) a point
   with no interior: degenerate, and quadprog, proxqp, clarabel or osqp then fail now and then
-  (over whole roll-outs, often enough to end them). When the backend fails, the level goes to
-  the ``fallback`` solver if one is given (the controller's default: DAQP, a dual active-set
-  method that handles these; path "fallback", counted in `fallbacks`), and if that fails too
-  (or there is none) it is re-solved by a few primal-dual active-set steps from the rows the
-  higher levels left active (exact equality-constrained solves, cheap since the Hessian is I),
-  kept only if it passes the KKT test (primal feasibility, and λ ≥ 0 found by NNLS so
-  dependent rows are fine); otherwise `QPError`.
+  (over whole roll-outs, often enough to end them), DAQP at a tight primal_tol more rarely.
+  When the backend fails, the level goes to the ``fallback`` solvers in turn, if any (the
+  controller's default: quadprog, then DAQP, each solving levels the other rejects; path
+  "fallback", counted in `fallbacks`); if they fail too (or there are none) it is re-solved
+  by a few primal-dual active-set steps from the rows the higher levels left active (exact
+  equality-constrained solves, cheap since the Hessian is I), kept only if it passes the KKT
+  test (primal feasibility, and λ ≥ 0 found by NNLS so dependent rows are fine); otherwise
+  `QPError`.
 
 Fast path: when the level's unconstrained minimizer (damped least squares, read off the same
 factorization) satisfies every constraint within ``feasibility_tol``, it is the constrained
@@ -60,7 +61,7 @@ control flow, the QP backend calls and the active-set re-solve.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from typing import NamedTuple, Protocol
 
 import numpy as np
@@ -171,7 +172,8 @@ class Cascade:
         Working-set changes the active-set re-solve may make before giving up (0: never
         re-solve; a backend failure the fallback does not mend is then a `QPError` at once).
     fallback
-        A second solver (same seam) for the levels the backend fails; None: none.
+        Solvers (same seam) for the levels the backend fails, tried in order, the first answer
+        kept: one solver, a sequence of them, or None (none).
     """
 
     def __init__(
@@ -184,7 +186,7 @@ class Cascade:
         feasibility_tol: float = 1e-9,
         kkt_tol: float = 1e-9,
         active_set_iter: int = 20,
-        fallback: Solver | None = None,
+        fallback: Solver | Sequence[Solver] | None = None,
     ) -> None:
         if n < 1:
             raise BenchError(f"cascade: n must be >= 1, got {n}")
@@ -202,7 +204,7 @@ class Cascade:
         self.feasibility_tol = float(feasibility_tol)
         self.kkt_tol = float(kkt_tol)
         self.active_set_iter = int(active_set_iter)
-        self.fallback = fallback
+        self.fallback = tuple(fallback) if isinstance(fallback, Sequence) else () if fallback is None else (fallback,)
         self.fallbacks = 0
         """Levels the backend failed and the fallback solved, since this cascade was built."""
         self._no_basis = np.zeros((n, 0))  # N's placeholder at the first level (unused there)
@@ -273,9 +275,11 @@ class Cascade:
         """Level k's QP in u (min ½‖u‖² + qᵀu s.t. lo ≤ Cu u ≤ hi) by the backend, else by the
         fallback solver, else by the active-set re-solve; (u, path), or `QPError`."""
         u, path = self._backend_solve(self.solver, q, Cu, lo, hi), QP
-        if u is None and self.fallback is not None:
-            u, path = self._backend_solve(self.fallback, q, Cu, lo, hi), FALLBACK
-            self.fallbacks += u is not None
+        for fallback in self.fallback if u is None else ():
+            u, path = self._backend_solve(fallback, q, Cu, lo, hi), FALLBACK
+            if u is not None:
+                self.fallbacks += 1
+                break
         if u is None:  # start from the rows the higher levels left active
             G, h = one_sided(Cu, lo, hi)
             working = np.zeros(h.size, bool) if first else h <= self.feasibility_tol

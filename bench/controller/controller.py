@@ -41,7 +41,7 @@ import mujoco
 import numpy as np
 from hydra.utils import instantiate
 from numba import njit
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from bench.controller.cascade import Cascade
 from bench.controller.daqp_hierarchy import DaqpHierarchy
@@ -50,6 +50,16 @@ from bench.controller.rows import PYTHON, Kinematics, TaskTable, gather_rows, ta
 from bench.controller.stack import parse_stack
 from bench.controller.tasks import RowTask
 from bench.errors import BenchError
+
+
+def fallback_solvers(spec: Any) -> tuple[Any, ...]:
+    """`controller.fallback` as a tuple of QP solver objects, in the order they are tried: None
+    (none), one solver or a list, each an object or its config with `_target_`."""
+    if spec is None:
+        return ()
+    if isinstance(spec, (Mapping, DictConfig)) or not isinstance(spec, Sequence | ListConfig):
+        spec = [spec]
+    return tuple(instantiate(s, _convert_="all") if isinstance(s, (Mapping, DictConfig)) else s for s in spec)
 
 
 class StackController:
@@ -65,8 +75,9 @@ class StackController:
         limit_gain: mink ConfigurationLimit gain in (0, 1].
         damping: Tikhonov regularization of every QP (units of dq squared).
         solver: a QP solver object with `solve(P, q, G, h, A, b, lb, ub, initvals)`.
-        fallback: a second QP solver (an object, or its config with `_target_`) for the QPs
-            `solver` fails (see `bench.controller.cascade`); None: none.
+        fallback: QP solvers for the QPs `solver` fails, tried in order (see
+            `bench.controller.cascade`): one solver or a list, each an object or its config
+            with `_target_`; None: none.
         sag_margin: keep each joint a further `joint_margins` (see `bind`) from its range.
         velocity_limits: per-joint exceptions, joint-name regex -> rad/s (first match wins);
             0 holds a joint at its initial angle (the controller never moves it).
@@ -88,9 +99,7 @@ class StackController:
         self.limit_gain = limit_gain
         self.damping = damping
         self.solver = solver
-        if isinstance(fallback, (Mapping, DictConfig)):
-            fallback = instantiate(fallback, _convert_="all")
-        self.fallback = fallback
+        self.fallback = fallback_solvers(fallback)
         self._fallbacks = 0  # QPs the solver failed and the fallback solved (see qp_fallbacks)
         # Task configs stay plain data until `bind` (the controller is built with Hydra's
         # `_recursive_=False`): a task needs its name and the robot before it can exist.
@@ -362,9 +371,11 @@ class WeightedController(StackController):
     def solve(self) -> np.ndarray:
         problem = mink.build_ik(self.configuration, self.tasks, self.dt, self.damping, self.limits)
         dq = self.solver.solve(problem.P, problem.q, problem.G, problem.h, None, None, None, None)
-        if dq is None and self.fallback is not None:
-            dq = self.fallback.solve(problem.P, problem.q, problem.G, problem.h, None, None, None, None)
-            self._fallbacks += dq is not None
+        for fallback in self.fallback if dq is None else ():
+            dq = fallback.solve(problem.P, problem.q, problem.G, problem.h, None, None, None, None)
+            if dq is not None:
+                self._fallbacks += 1
+                break
         if dq is None:
             raise BenchError(f"controller: the weighted QP has no solution ({self.solver})")
         return dq

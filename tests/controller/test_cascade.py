@@ -241,8 +241,8 @@ def test_backend_failure_recovered_by_active_set():
 
 def test_backend_failure_goes_to_the_fallback_solver():
     """The same stalling backend with a fallback solver: every level it fails is solved by the
-    fallback (path "fallback", counted), exactly as the fallback alone would; a fallback that
-    fails too leaves the active-set re-solve."""
+    fallback (path "fallback", counted), exactly as the fallback alone would; of several, the
+    first that answers (counted once); fallbacks that all fail leave the active-set re-solve."""
     stalling = QpsolversSolver("osqp", max_iter=1, raise_error=False)
     reference = Cascade(12, solver("daqp"), closed_form=False)
     cascade = Cascade(12, stalling, closed_form=False, fallback=DaqpSolver(primal_tol=1e-9))
@@ -250,8 +250,11 @@ def test_backend_failure_goes_to_the_fallback_solver():
         levels, cons = problem(seed)
         assert np.array_equal(cascade.solve_arrays(levels, **cons), reference.solve_arrays(levels, **cons))
         assert cascade.last_paths == (FALLBACK, FALLBACK) and cascade.fallbacks == 2 * i
-    both_stall = Cascade(12, stalling, closed_form=False, fallback=stalling)
+    chain = Cascade(12, stalling, closed_form=False, fallback=[stalling, DaqpSolver(primal_tol=1e-9)])
     levels, cons = problem(SEEDS[0])
+    assert np.array_equal(chain.solve_arrays(levels, **cons), reference.solve_arrays(levels, **cons))
+    assert chain.last_paths == (FALLBACK, FALLBACK) and chain.fallbacks == 2
+    both_stall = Cascade(12, stalling, closed_form=False, fallback=stalling)
     np.testing.assert_allclose(both_stall.solve_arrays(levels, **cons), reference.solve_arrays(levels, **cons), atol=1e-9)
     assert both_stall.last_paths == (ACTIVE_SET, ACTIVE_SET) and both_stall.fallbacks == 0
 

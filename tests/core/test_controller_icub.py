@@ -279,9 +279,10 @@ def test_a_new_task_is_one_class_and_one_yaml_line_and_runs_compiled():
 
 
 def test_a_fragile_backend_finishes_the_roll_out_through_the_fallback():
-    """clarabel fails on degenerate lower levels of r1 (at its second control step): with the
-    controller's default fallback (DAQP) the roll-out finishes, says how many levels fell
-    back, and lands near daqp's F; without a fallback it ends at a controller failure."""
+    """clarabel fails on degenerate lower levels of r1 (at its second control step), and so
+    does quadprog, the first default fallback: DAQP, the second, solves them; the roll-out
+    finishes, says how many levels fell back, and lands near daqp's F. Without a fallback it
+    ends at a controller failure."""
     outcomes = {}
     for name, extra in (("daqp", []), ("clarabel", ["solver=clarabel"]),
                         ("bare", ["solver=clarabel", "controller.fallback=null"])):
@@ -293,6 +294,20 @@ def test_a_fragile_backend_finishes_the_roll_out_through_the_fallback():
     assert "qp_fallbacks" not in outcomes["daqp"].record.info
     assert abs(outcomes["clarabel"].evaluation.f - outcomes["daqp"].evaluation.f) < 0.01 * outcomes["daqp"].evaluation.f
     assert "controller failed" in outcomes["bare"].record.failure
+
+
+def test_a_level_daqp_stalls_on_goes_to_quadprog():
+    """At s2's start DAQP (primal_tol 1e-9) finds no solution for a near-degenerate level 3
+    at t = 3.06 s, and neither does DAQP again nor the active-set re-solve: with the default
+    fallbacks quadprog solves it and the roll-out finishes; with DAQP alone it fails there."""
+    daqp_only = "controller.fallback=[{_target_: bench.controller.qp.DaqpSolver, primal_tol: 1.0e-09}]"
+    outcomes = {}
+    for name, extra in (("default", []), ("daqp_only", [daqp_only])):
+        problem = build(load_config(["init=s2", *extra]))[0]
+        outcomes[name] = problem.simulate(problem.x0)
+    assert outcomes["default"].record.failure is None
+    assert outcomes["default"].record.info.get("qp_fallbacks", 0) > 0
+    assert "no solution at level 3" in outcomes["daqp_only"].record.failure
 
 
 def test_limits_keep_each_joint_its_servo_sag_from_the_stops(problem_r1):
