@@ -16,7 +16,7 @@ import pandas as pd
 from joblib import Parallel, delayed
 
 from bench.config import load_config
-from bench.errors import BenchError
+from bench.errors import BenchError, asks_for_help
 
 INITS = ("r1", "r2", "r3", "r4", "rall", "s1", "s2", "s3", "s4", "s5", "sall", "all")
 
@@ -72,6 +72,8 @@ def markdown(df: pd.DataFrame) -> str:
 
 
 def main(argv: list[str]) -> int:
+    if asks_for_help(argv, __doc__):
+        return 0
     out = Path("outputs/table2")
     inits = list(INITS)
     overrides = []

@@ -17,7 +17,7 @@ import sys
 import time
 from collections.abc import Sequence
 
-from bench.errors import BenchError
+from bench.errors import BenchError, asks_for_help
 
 EXIT_INPUT, EXIT_NO_DISPLAY = 2, 1
 DISPLAY_ENV = ("DISPLAY", "WAYLAND_DISPLAY")
@@ -89,6 +89,8 @@ def play(run_dir: str, which: str, loop: bool, overrides: Sequence[str]) -> None
 def main(argv: Sequence[str] | None = None) -> int:
     """CLI entry point; the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    if asks_for_help(argv, __doc__):
+        return 0
     try:
         own, overrides = {}, []
         for arg in argv:

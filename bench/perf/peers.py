@@ -33,6 +33,7 @@ import mujoco
 import numpy as np
 
 from bench.config import load_config
+from bench.errors import asks_for_help
 from bench.pipeline import build
 
 PEERS_JSON = Path("outputs/bench/peers.json")
@@ -173,6 +174,8 @@ def placo_peer(problem, steps: int, ours_q: np.ndarray, sparse: bool) -> dict[st
 
 
 def main(argv: list[str]) -> int:
+    if asks_for_help(argv, __doc__):
+        return 0
     opts = {"init": "all", "steps": 500}
     for arg in argv:
         key, _, value = arg.partition("=")

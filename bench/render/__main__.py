@@ -50,9 +50,11 @@ def parse(argv: Sequence[str]) -> tuple[dict[str, str], list[str]]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """CLI entry point; the exit status."""
-    from bench.errors import BenchError
+    from bench.errors import BenchError, asks_for_help
 
     argv = list(sys.argv[1:] if argv is None else argv)
+    if asks_for_help(argv, __doc__):
+        return 0
     try:
         own, overrides = parse(argv)
         from bench.render.config import load, use_backend

@@ -43,7 +43,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from bench.errors import BenchError
+from bench.errors import BenchError, asks_for_help
 from bench.table2.aggregate import FAILED, PERCENT, read_runs_csv, table2_frame
 from bench.table2.store import RunStore, atomic_write_text
 
@@ -572,6 +572,8 @@ def after_grid(settings: Any) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m bench.table2.html [out=DIR] [render overrides]``; the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    if asks_for_help(argv, __doc__):
+        return 0
     out, overrides = None, []
     try:
         for arg in argv:

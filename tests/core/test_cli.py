@@ -1,5 +1,6 @@
 """`python -m bench` as a user runs it: the output contract and one-line errors."""
 
+import importlib
 import json
 import subprocess
 import sys
@@ -137,3 +138,14 @@ def test_console_scripts_work_from_any_directory(script, needle, tmp_path):
                               cwd=tmp_path, capture_output=True, text=True, timeout=300)
         assert proc.returncode == 0, proc.stderr
         assert "1 runs" in proc.stdout
+
+
+@pytest.mark.parametrize("module", ["bench.initial_sets", "bench.render.__main__", "bench.view",
+                                    "bench.table2.html", "bench.perf.peers"])
+def test_every_other_command_answers_help_with_its_usage(module, capsys):
+    """--help prints the command's docstring and exits 0, before reading any argument (these
+    would otherwise start work, or call --help a bad key)."""
+    mod = importlib.import_module(module)
+    assert mod.main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert out.strip() == mod.__doc__.strip() and "python -m bench." in out
