@@ -247,6 +247,13 @@ def _kill(proc: subprocess.Popen) -> None:
     proc.wait()
 
 
+def _orphaned_worker_exits(parent: int) -> None:
+    """A worker that was the dead grid's child (a loky worker, a LocalCluster's worker: its
+    parent changed) ends too, so that nothing of the grid survives it."""
+    if os.getppid() != parent:
+        os._exit(ORPHAN_EXIT)
+
+
 def supervise(task: RunTask) -> dict:
     """Do one run in a process of its own and watch it (see the module doc); its runs.csv row.
     Safe in any thread (no signal handler is installed) and on any machine sharing the store."""
@@ -258,7 +265,9 @@ def supervise(task: RunTask) -> dict:
     if refused:
         return record_lost(store, task, refused, 0.0)
     grid = _GridWatch(task, store)
+    parent = os.getppid()
     if grid.gone():  # queued before its grid died: nobody waits for it
+        _orphaned_worker_exits(parent)
         return failed_row(spec, "abandoned: the grid that launched it is gone", 0.0)
     tmp = Path(tempfile.mkdtemp(prefix=f"bench-run-{spec.key}-"))
     proc: subprocess.Popen | None = None
@@ -285,6 +294,7 @@ def supervise(task: RunTask) -> dict:
                 if grid.gone():
                     _kill(proc)
                     shutil.rmtree(store.staging_path(spec.key, task.token), ignore_errors=True)
+                    _orphaned_worker_exits(parent)
                     return failed_row(spec, "abandoned: the grid that launched it is gone", elapsed)
                 heartbeat(store.staging_path(spec.key, task.token))
         except Exception:  # raised into this thread by the engine: submitit's preemption handler
