@@ -335,6 +335,15 @@ def _first_line(err: BaseException) -> str:
     return f"{type(err).__name__}: {text[0]}" if text else type(err).__name__
 
 
+def started(task: RunTask) -> bool:
+    """Whether a run that a dead worker took with it had started (its staging folder, its
+    failure or its result exist for this invocation): if not, it is submitted again."""
+    store = RunStore(Path(task.runs_root))
+    failure = store.failure(task.spec.key) or {}
+    return (store.staging_path(task.spec.key, task.token).exists() or store.is_complete(task.spec.key)
+            or failure.get("token") == task.token)
+
+
 class Backend:
     """The interface the runner drives (see the module doc)."""
 
@@ -407,13 +416,6 @@ class LokyBackend(Backend):
     def submit(self, task: RunTask) -> None:
         self.futures[self._pool().submit(supervise, task)] = task
 
-    @staticmethod
-    def _started(task: RunTask) -> bool:
-        store = RunStore(Path(task.runs_root))
-        failure = store.failure(task.spec.key) or {}
-        return (store.staging_path(task.spec.key, task.token).exists() or store.is_complete(task.spec.key)
-                or failure.get("token") == task.token)
-
     def as_completed(self) -> Iterator[Outcome]:
         from concurrent.futures import FIRST_COMPLETED, wait
         from concurrent.futures.process import BrokenProcessPool
@@ -430,7 +432,7 @@ class LokyBackend(Backend):
                     if self.executor is not None:
                         self.executor.shutdown(wait=False, kill_workers=True)
                         self.executor = None
-                    if self._started(task):
+                    if started(task):
                         yield Outcome(task, error=f"its loky worker process died, and the runs in flight on this "
                                                   f"machine with it ({_first_line(err)})")
                     else:
@@ -452,7 +454,8 @@ class DaskBackend(Backend):
     """``dask.distributed``: a ``LocalCluster(n_workers=n_jobs, threads_per_worker=1)``, or the
     scheduler at ``parallel.address``. A worker that dies surfaces as ``KilledWorker``; our
     LocalCluster's scheduler retries a task on no other worker (``allowed-failures: 0``), so
-    that the run is a failure at once, as on every backend."""
+    that the run is a failure at once, as on every backend. Runs only queued on a worker that
+    died (Dask assigns several to a worker ahead) had not started: they are submitted again."""
 
     name = "dask"
 
@@ -468,17 +471,21 @@ class DaskBackend(Backend):
         if address:
             self.client = distributed.Client(str(address), timeout="60s")
         else:
+            # allowed-failures 0: a task whose worker died fails at once (no retry elsewhere)
             with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
                 self.cluster = distributed.LocalCluster(n_workers=self.n_workers, threads_per_worker=1, processes=True,
                                                         host="127.0.0.1", dashboard_address=None,
                                                         silence_logs=logging.ERROR)
             self.client = distributed.Client(self.cluster)
         self.pending = distributed.as_completed()
+        self.attempts: dict[str, int] = {}
         self.futures: dict[str, Any] = {}
         self.tasks: dict[str, RunTask] = {}
 
     def submit(self, task: RunTask) -> None:
-        future = self.client.submit(supervise, task, key=f"bench-run-{task.spec.key}-{task.token}", pure=False)
+        self.attempts[task.spec.key] = attempt = self.attempts.get(task.spec.key, 0) + 1
+        future = self.client.submit(supervise, task, key=f"bench-run-{task.spec.key}-{task.token}-{attempt}",
+                                    pure=False)
         self.futures[future.key], self.tasks[future.key] = future, task
         self.pending.add(future)
 
@@ -492,7 +499,9 @@ class DaskBackend(Backend):
                 yield Outcome(task, future.result())
                 continue
             err = future.exception()
-            if isinstance(err, KilledWorker):
+            if isinstance(err, KilledWorker) and not started(task):
+                self.submit(task)  # only queued on the worker that died: nothing of it ran
+            elif isinstance(err, KilledWorker):
                 yield Outcome(task, error=f"its Dask worker died mid-run (KilledWorker: the worker process was "
                                           f"killed or ran out of memory; {str(err).splitlines()[0][:200]})")
             else:
