@@ -21,6 +21,9 @@
   difference of its joint trajectory from ours.
 - `peer`: `mink.solve_ik` on the same tasks as one weighted QP (the soft stack), time per
   control step at the same states, beside ours (tasks + cascade).
+- `scaling=1` measures the grid's backends instead (`scaling`, outputs/bench/scaling.json): the
+  same small grid through the real runner on each backend and worker count, its throughput and
+  each backend's per-run dispatch overhead (docs/distributed.md).
 - `rollouts_per_s`: throughput of independent roll-outs on all cores (joblib, one problem per
   worker, as `make table2` runs them) and `projected_full_table2_h`, the wall time of the
   full paper grid at that rate (points near the start, which stand: an upper bound);
@@ -238,6 +241,8 @@ def grid_rollouts(n_feasible: int) -> dict[str, int]:
 
 
 def main(argv: list[str]) -> int:
+    if any(a.partition("=")[0] == "scaling" and a.partition("=")[2] not in ("0", "false") for a in argv):
+        return scaling(argv)  # python -m bench.perf scaling=1: the grid's backends instead (outputs/bench/scaling.json)
     opts = {"repeats": 5, "init": "all", "samples": 60, "grid_rollouts": 8, "feasible_starts": 12, "peer_steps": 500}
     overrides = []
     for arg in argv:
@@ -330,3 +335,91 @@ def main(argv: list[str]) -> int:
     return 0
 
 
+
+
+#: python -m bench.perf scaling=1: (backend, workers, extra grid overrides) measured, in this order
+SCALING = (("sequential", 1, ()), ("loky", 1, ()), ("loky", 2, ()), ("dask", 1, ()), ("dask", 2, ()),
+           ("submitit", 1, ("parallel.cluster=local",)), ("submitit", 2, ("parallel.cluster=local",)),
+           ("ray", 1, ()), ("ray", 2, ()))
+
+
+def scaling(argv: list[str]) -> int:
+    """``python -m bench.perf scaling=1 [runs=6] [budget=10] [init=r1] [backends=loky,dask,...] [workers=1,2]``:
+    the same grid (CCMA-ES on `init`, `runs` seeds at K = `budget`) done from scratch through the
+    grid's runner (`bench.table2.runner.run_grid`) on every backend of `SCALING` that is installed,
+    with 1 and 2 workers. Per configuration: the wall time, the throughput (runs and roll-outs
+    per second), the runs' own time (their ``wall_s``: optimizer and roll-outs) and the per-run
+    overhead beyond it: with 1 worker, (wall - backend start - runs' time) / runs; the
+    ``dispatch_overhead_s`` of a backend is that overhead minus the in-process one (sequential:
+    build, files, commit), i.e. what dispatching a run to a worker process costs. Writes
+    outputs/bench/scaling.json."""
+    import tempfile
+    from typing import Any
+
+    from bench.table2.backends import make_backend
+    from bench.table2.grid import plan
+    from bench.table2.runner import run_grid
+    from bench.table2.settings import load_settings
+    from bench.table2.store import RunStore
+    from bench.table2.version import code_version
+
+    opts: dict[str, Any] = {"runs": 6, "budget": 10, "init": "r1", "backends": "", "workers": ""}
+    for arg in argv:
+        key, _, value = arg.partition("=")
+        if key in opts:
+            opts[key] = type(opts[key])(value)
+    wanted = [b for b in str(opts["backends"]).split(",") if b]
+    counts = [int(n) for n in str(opts["workers"]).split(",") if n]
+    base = [f"grid.inits=[{opts['init']}]", "grid.optimizers=[ccmaes]", f"grid.seeds={opts['runs']}",
+            f"grid.budgets.ccmaes={opts['budget']}", "parallel.refresh_s=5"]
+    rows: list[dict[str, Any]] = []
+    for backend, n, extra in SCALING:
+        if (wanted and backend not in wanted) or (counts and n not in counts):
+            continue
+        with tempfile.TemporaryDirectory(prefix="bench-scaling-") as tmp:
+            settings = load_settings([*base, f"out={tmp}", f"parallel.backend={backend}", f"parallel.n_jobs={n}",
+                                      *extra])
+            cfg = settings.grid
+            try:
+                t0 = time.perf_counter()
+                make_backend(cfg.parallel, Path(tmp)).close()  # the engine's start (a cluster, a pool), alone
+                startup = time.perf_counter() - t0
+            except Exception as err:  # noqa: BLE001 - an extra not installed: that row says so
+                rows.append({"backend": backend, "workers": n, "skipped": f"{type(err).__name__}: {err}"})
+                continue
+            specs = plan(cfg, settings.run_overrides, code_version(Path(__file__).resolve().parents[2], cfg.store))
+            t0 = time.perf_counter()
+            done = run_grid(specs, RunStore(Path(tmp) / "runs"), cfg.parallel, Path(tmp), store_settings=cfg.store)
+            wall = time.perf_counter() - t0
+        own = sum(float(r["wall_s"] or 0) for r in done)
+        rollouts = sum(int(r["n_evaluations"] or 0) for r in done)
+        rows.append({"backend": backend, "workers": n, "runs": len(done), "rollouts": rollouts, "wall_s": wall,
+                     "startup_s": startup, "runs_own_s": own, "runs_per_s": len(done) / wall,
+                     "rollouts_per_s": rollouts / wall, "failed": sum(r["status"] == "failed" for r in done),
+                     "overhead_per_run_s": (wall - startup - own) / len(done) if n == 1 else None})
+        print(f"{backend:10s} x{n}: {len(done)} runs, {rollouts} roll-outs in {wall:.1f} s "
+              f"({rows[-1]['rollouts_per_s']:.2f} roll-outs/s; engine start {startup:.1f} s)", flush=True)
+    inproc = next((r["overhead_per_run_s"] for r in rows if r["backend"] == "sequential" and "skipped" not in r), None)
+    for r in rows:
+        if r.get("overhead_per_run_s") is not None and inproc is not None:
+            r["dispatch_overhead_s"] = r["overhead_per_run_s"] - inproc
+        one = next((o for o in rows if o["backend"] == r["backend"] and o["workers"] == 1 and "skipped" not in o), None)
+        if "skipped" not in r and one is not None and r["workers"] > 1:
+            r["speedup_vs_1"] = r["rollouts_per_s"] / one["rollouts_per_s"]
+    result: dict[str, Any] = {"grid": base, "machine": platform.platform(), "cpus": os.cpu_count(), "load_average": os.getloadavg(),
+              "configurations": rows}
+    out = Path("outputs/bench")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "scaling.json").write_text(json.dumps(result, indent=2) + "\n")
+    for r in rows:
+        if "skipped" in r:
+            print(f"{r['backend']:10s} x{r['workers']}: skipped ({r['skipped'][:100]})")
+            continue
+        extra_text = (f", per-run overhead {r['overhead_per_run_s']:.2f} s" if r.get("overhead_per_run_s") is not None
+                      else f", x{r.get('speedup_vs_1', float('nan')):.2f} the throughput of 1 worker")
+        if r.get("dispatch_overhead_s") is not None and r["backend"] != "sequential":
+            extra_text += f" (dispatch {r['dispatch_overhead_s']:.2f} s beyond in-process)"
+        print(f"{r['backend']:10s} x{r['workers']}: {r['rollouts_per_s']:.2f} roll-outs/s, "
+              f"{r['runs_per_s'] * 60:.1f} runs/min{extra_text}")
+    print(f"wrote {out / 'scaling.json'} (load average {result['load_average'][0]:.1f} on {result['cpus']} cores)")
+    return 0

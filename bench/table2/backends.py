@@ -486,15 +486,16 @@ class DaskBackend(Backend):
         self.attempts[task.spec.key] = attempt = self.attempts.get(task.spec.key, 0) + 1
         future = self.client.submit(supervise, task, key=f"bench-run-{task.spec.key}-{task.token}-{attempt}",
                                     pure=False)
-        self.futures[future.key], self.tasks[future.key] = future, task
+        self.futures[str(future.key)], self.tasks[str(future.key)] = future, task
         self.pending.add(future)
 
     def as_completed(self) -> Iterator[Outcome]:
         from distributed.scheduler import KilledWorker
 
         for future in self.pending:
-            task = self.tasks.pop(future.key)
-            self.futures.pop(future.key, None)
+            key = str(future.key)
+            task = self.tasks.pop(key)
+            self.futures.pop(key, None)
             if future.status == "finished":
                 yield Outcome(task, future.result())
                 continue
@@ -532,7 +533,7 @@ class SubmititBackend(Backend):
             import submitit
         except ImportError:
             raise BenchError("parallel.backend=submitit needs submitit: pip install -e '.[slurm]'") from None
-        slurm = parallel.get("slurm") or {}
+        slurm: Any = parallel.get("slurm") or OmegaConf.create({})
         self.cluster = str(parallel.get("cluster") or "slurm")
         folder = Path(str(slurm.get("folder") or (self.out / "submitit")))
         self.executor = submitit.AutoExecutor(folder=folder / "%j", cluster=self.cluster)

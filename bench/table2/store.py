@@ -203,7 +203,7 @@ class RunStore:
 
     def progress(self, token: str) -> dict[str, int]:
         """key -> roll-outs so far, for the runs of invocation `token` in progress."""
-        out = {}
+        out: dict[str, int] = {}
         root = self.staging_root()
         if not root.is_dir():
             return out
