@@ -174,4 +174,10 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    # Run the importable module `bench.__main__`, not this `__main__` copy of it: a Hydra launcher
+    # (joblib's loky, submitit) pickles the task function, and cloudpickle pickles a function of
+    # `__main__` by value, without the globals its nested class uses (NameError: np in a worker);
+    # a function of an importable module is pickled by reference.
+    from bench.__main__ import main as _main
+
+    _main()
