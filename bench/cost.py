@@ -8,7 +8,7 @@ effort limit from the robot model, v_i a per-joint weight chosen by regex on the
 from __future__ import annotations
 
 import re
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 

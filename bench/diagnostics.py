@@ -15,7 +15,8 @@ Units: seconds, metres, degrees where the key says so; world frame X forward, Z 
 from __future__ import annotations
 
 import re
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
@@ -57,7 +58,7 @@ class Diagnostics:
         dt = float(record.time[1] - record.time[0])
         at_stop = {joints[i]: round(float(near[:, i].sum() * dt), 3) for i in range(len(joints))
                    if near[:, i].sum() * dt > self.stop_time_s}
-        q = dict(zip(joints, record.joint_pos.T))
+        q = dict(zip(joints, record.joint_pos.T, strict=True))
         k = record.grasp_step
         knee = (None if k is None else
                 float(np.degrees(self.knee_flexion_sign * np.mean([q[j][k] for j in self.knees]))))

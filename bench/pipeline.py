@@ -6,8 +6,9 @@ names a plugin.
 from __future__ import annotations
 
 import sys
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -98,7 +99,7 @@ def fit_references(
         axis = axes[spec["axis"]]
         y_r0 = float(robot_point(robot.model, data, robot, spec["robot"])[axis])
         demos = []
-        for rec, k_rec in zip(recordings, k_demo):
+        for rec, k_rec in zip(recordings, k_demo, strict=True):
             k = k_rec[spec["limb"]]
             source = rec.com if spec["human"] == "com" else rec.segment(spec["human"])
             z = rec.time_s / rec.time_s[-1]
@@ -115,7 +116,7 @@ def check_initial_posture(robot: Robot, controller: Any) -> None:
     margin = getattr(controller, "position_margin", None)
     if model is None or margin is None:
         return
-    for joint, adr in zip(robot.joints, robot.qpos_adr):
+    for joint, adr in zip(robot.joints, robot.qpos_adr, strict=True):
         lo, hi = model.jnt_range[model.joint(joint).id]
         q = robot.qpos0[adr]
         if not lo + margin - 1e-12 <= q <= hi - margin + 1e-12:

@@ -12,8 +12,8 @@ ridge regression followed by a maximum-likelihood Gaussian over the weights.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -71,5 +71,5 @@ def fit_promp(
     mean_w = weights.mean(axis=0)
     centred = weights - mean_w
     cov_w = centred.T @ centred / len(weights)
-    residuals = np.concatenate([basis(z, n_basis, width) @ w - y for (z, y), w in zip(demos, weights)])
+    residuals = np.concatenate([basis(z, n_basis, width) @ w - y for (z, y), w in zip(demos, weights, strict=True)])
     return ProMP(n_basis, width, mean_w, cov_w, float(np.mean(residuals**2)))

@@ -7,7 +7,7 @@ along its points, so it does not depend on the posture it is measured in.
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -23,7 +23,7 @@ def chain_length(points: Sequence[np.ndarray | str]) -> float:
         if isinstance(p, str) and p != FLOOR:
             raise BenchError(f"limb point '{p}': expected a position or '{FLOOR}'")
     positions = [np.asarray(p, dtype=float) for p in points if not isinstance(p, str)]
-    length = sum(float(np.linalg.norm(b - a)) for a, b in zip(positions[:-1], positions[1:]))
+    length = sum(float(np.linalg.norm(b - a)) for a, b in zip(positions[:-1], positions[1:], strict=True))
     # 'floor' at either end adds the drop from its neighbouring point to z = 0
     if points and isinstance(points[0], str):
         length += float(positions[0][2])

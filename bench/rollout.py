@@ -25,8 +25,8 @@ Units: seconds, metres, radians, N·m; world frame X forward, Y left, Z up.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Callable, Mapping
 
 import mujoco
 import numpy as np

@@ -67,8 +67,7 @@ from typing import NamedTuple, Protocol
 import numpy as np
 from scipy.optimize import nnls
 
-from bench.controller.cascade_kernels import (CLOSED_FORM_LEVEL, DONE, NOT_FINITE, SKIPPED_LEVEL, advance,
-                                              run_levels)
+from bench.controller.cascade_kernels import CLOSED_FORM_LEVEL, DONE, NOT_FINITE, SKIPPED_LEVEL, advance, run_levels
 from bench.controller.hierarchy import Levels, QPError, Rows, solve_arrays
 from bench.errors import BenchError
 

@@ -34,7 +34,8 @@ from __future__ import annotations
 
 import copy
 import re
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import mink
 import mujoco
@@ -133,7 +134,7 @@ class StackController:
         self._qpos = self.configuration.data.qpos  # a live view (Configuration.q copies)
         self.limits = [
             mink.ConfigurationLimit(self.model, gain=self.limit_gain, min_distance_from_limits=self.position_margin),
-            mink.VelocityLimit(self.model, dict(zip(joints, self.joint_speeds(joints)))),
+            mink.VelocityLimit(self.model, dict(zip(joints, self.joint_speeds(joints), strict=True))),
         ]
         ids = [self.model.joint(j).id for j in joints]
         self.joint_qpos = self.model.jnt_qposadr[ids]
@@ -265,7 +266,7 @@ class HQPController(StackController):
         self._rows = table.arguments() + Kinematics(self.model, self.configuration.data).arrays + (
             self._src_jac, self._src_err)
         self._python_tasks = [(t.fill, self._src_jac[s:s + t.n_source], self._src_err[s:s + t.n_source])
-                              for t, s in zip(self.tasks, starts) if t.kind == PYTHON]
+                              for t, s in zip(self.tasks, starts, strict=True) if t.kind == PYTHON]
         # A control step's rows in one compiled call (`control_rows`: the targets from the
         # references, `task_rows`, `gather_rows`, `joint_bounds`), where no task is a PythonTask;
         # the same calls as `level_rows` and `joint_bounds` make one by one.
@@ -364,7 +365,7 @@ class WeightedController(StackController):
     def bind(self, model: mujoco.MjModel, sites: Mapping[str, str], joints: Sequence[str],
              joint_margins: Mapping[str, float] | None = None) -> None:
         super().bind(model, sites, joints, joint_margins)
-        for weight, level in zip(self.level_weights, self.levels):
+        for weight, level in zip(self.level_weights, self.levels, strict=True):
             for task in level:
                 task.cost = task.cost * weight
 

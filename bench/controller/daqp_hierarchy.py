@@ -49,7 +49,7 @@ class _Workspace:
         self.sense_dirty = False  # rows were freed by a previous call
         self.break_points = np.cumsum((n + m_G, *sizes)).astype(np.intc)
         bounds = np.cumsum((m_G, *sizes))  # rows of A: G, then level by level
-        self.level_slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+        self.level_slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
         self.level_starts = (bounds[:-1] - m_G).astype(np.intp)  # within the task rows
         self.row_level = np.repeat(np.arange(len(sizes)), sizes)  # level index of a task row
         self.model: daqp.Model | None = None
@@ -169,7 +169,7 @@ class DaqpHierarchy:
             A_buf[:m_G] = G
             np.minimum(h, DAQP_INF, out=bu[n : n + m_G])
             bl[n : n + m_G] = -DAQP_INF
-        for rows, (A, b) in zip(ws.level_slices, nonempty):
+        for rows, (A, b) in zip(ws.level_slices, nonempty, strict=True):
             A_buf[rows] = A
             bu[n + rows.start : n + rows.stop] = b
             bl[n + rows.start : n + rows.stop] = b

@@ -20,7 +20,8 @@ hierarchy solver (`Hierarchy`) takes them and returns x:
 
 from __future__ import annotations
 
-from typing import NamedTuple, Protocol, Sequence
+from collections.abc import Sequence
+from typing import NamedTuple, Protocol
 
 import numpy as np
 

@@ -27,7 +27,7 @@ Units and frames: metres and radians, world frame (X forward, Y left, Z up); err
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np

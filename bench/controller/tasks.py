@@ -32,7 +32,7 @@ Units: metres and radians, world frame (X forward, Y left, Z up).
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import mink
 import mujoco

@@ -331,7 +331,7 @@ def hand_target(cfg: DictConfig, body: Body) -> np.ndarray:
     robot = instantiate(bench.robot, _convert_="all")
     data = initial_data(robot)
     start = _segment_positions(body, standing_points(cfg, body))
-    segment = dict(zip(SEGMENTS, start))
+    segment = dict(zip(SEGMENTS, start, strict=True))
     target, axes = cfg.grasp.robot_target, {"x": 0, "z": 2}
     out = []
     for name in ("hand_x", "hand_z"):
@@ -491,10 +491,10 @@ def simulate(cfg: DictConfig, body: Body, plan: LiftPlan, wrist: np.ndarray, pat
         else:  # stand up with the box, stand: arms grasp -> carry
             s = 1.0 - float(minimum_jerk((t - t_up) / plan.ascend))
             start = carry
-        arms = tuple(a + (g - a) * s for a, g in zip(start, grasp))
+        arms = tuple(a + (g - a) * s for a, g in zip(start, grasp, strict=True))
         hip_z = stand_z - drop * s
         x = balanced_hip_x(
-            cfg, body, hip_z, trunk_max * s, protraction * s, com_target(s), lambda _: arms
+            cfg, body, hip_z, trunk_max * s, protraction * s, com_target(s), lambda _, arms=arms: arms
         )
         hip = np.array([x, hip_z])
         points = sagittal_points(body, hip, trunk_max * s, *arms, protraction * s)

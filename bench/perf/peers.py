@@ -68,13 +68,13 @@ def mink_peer(problem, steps: int, ours_q: np.ndarray) -> dict[str, Any]:
     ctl.reset(problem.robot.qpos0)
     weights = (1.0, 1e-2, 1e-4)
     tasks, saved = [], []
-    for weight, level in zip(weights, ctl.levels):
+    for weight, level in zip(weights, ctl.levels, strict=True):
         for task in level:
             saved.append((task, task.cost.copy()))
             task.cost = task.cost * weight
             tasks.append(task)
     limits = [mink.ConfigurationLimit(ctl.model, gain=ctl.limit_gain, min_distance_from_limits=ctl.position_margin),
-              mink.VelocityLimit(ctl.model, dict(zip(problem.robot.joints, ctl.joint_speeds(problem.robot.joints))))]
+              mink.VelocityLimit(ctl.model, dict(zip(problem.robot.joints, ctl.joint_speeds(problem.robot.joints), strict=True)))]
     configuration = ctl.configuration
     times, q = [], []
     try:

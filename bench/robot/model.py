@@ -36,9 +36,10 @@ from __future__ import annotations
 import math
 import re
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -314,7 +315,7 @@ def build_robot(
     if len(payload_at) != 2:
         raise BenchError(f"robot.payload_at: expected one point per hand (2), got {list(payload_at)}")
     payload = []
-    for role, point in zip(("l_hand", "r_hand"), payload_at):
+    for role, point in zip(("l_hand", "r_hand"), payload_at, strict=True):
         parent, pos = _payload_anchor(spec, bodies, frames, point)
         body = parent.add_body(name=f"payload_{role}", pos=pos)
         body.mass = 0.0
@@ -362,7 +363,7 @@ def build_robot(
     model = spec.compile()
     qpos0 = _standing_configuration(model, joint_names, initial_posture, sites, soles, base_yaw)
     load = load_torque(model, qpos0, joint_names, [sites[r] for r in soles], payload, payload_mass)
-    sag = {j: min(t, lim) / k for j, t, lim, k in zip(joint_names, load, effort, kp)}
+    sag = {j: min(t, lim) / k for j, t, lim, k in zip(joint_names, load, effort, kp, strict=True)}
     return Robot(
         name=name or urdf_path.parent.name,
         model=model,
@@ -462,7 +463,7 @@ def load_torque(model: mujoco.MjModel, qpos: np.ndarray, joints: Sequence[str], 
         r = first - origin
         rest = [*chain, point[b]] if chain else []
         return float(np.linalg.norm(r - (r @ axis) * axis)
-                     + sum(np.linalg.norm(q - p) for p, q in zip(rest[:-1], rest[1:])))
+                     + sum(np.linalg.norm(q - p) for p, q in zip(rest[:-1], rest[1:], strict=True)))
 
     sole_bodies = [model.site_bodyid[model.site(s).id] for s in sole_sites]
     top = {b: up(b)[-2] for b in sole_bodies}  # the first body of each leg, below the root

@@ -61,7 +61,7 @@ class NLopt:
         self.budget = budget
         self.options = dict(options)
 
-    def _build(self, problem: Any, lower: np.ndarray, upper: np.ndarray) -> "nlopt.opt":
+    def _build(self, problem: Any, lower: np.ndarray, upper: np.ndarray) -> nlopt.opt:
         n, m = int(problem.dim), int(problem.n_constraints)
         if self.algorithm == "GN_AGS":
             if n > 10 or m > 10:
