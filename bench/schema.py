@@ -450,6 +450,8 @@ GRID = Map(
             }),
         }),
         "out": Str(what="a folder"),
+        "reference": Nullable(Str(what="a grid's results folder (runs.csv, runs/<key>/)")),
+        "reference_ignore": Seq(Str(what="a dotted key of the run config")),
         "dry_run": Bool(),
         "quick": Bool(),
         "quick_overrides": Seq(Str()),

@@ -42,6 +42,10 @@ parallel:
     additional: {}           # any other sbatch option, e.g. {account: myproj, qos: normal}
 
 out: outputs/table2          # results folder; finished runs are cached in out/runs/<key>/
+reference: docs/results/table2   # earlier results (runs.csv, runs/<key>/) reported beside this grid's on its sets; null: none
+                             #   (comparison.csv, comparison_tests.csv, Figs. 10-11; relative to the project). A folder you name is
+                             #   refused if its runs had another task; this default is then skipped with a note (docs/table2.md)
+reference_ignore: []         # run-config keys the task check skips (e.g. [controller.hierarchy] for a reference made before the key existed)
 
 dry_run: false               # true: plan the grid, print what is cached and what would run, run nothing
 quick: false                 # true (make table2 QUICK=1): apply quick_overrides before the command line's

@@ -42,7 +42,6 @@ import os
 import platform
 import resource
 import statistics
-import sys
 import time
 from pathlib import Path
 
@@ -165,7 +164,7 @@ def peer_row(problem, states: list) -> dict:
     ctl = problem.rollout.controller
     refs = problem.references(problem.x0)
     mink_limits = [mink.ConfigurationLimit(ctl.model, gain=ctl.limit_gain, min_distance_from_limits=ctl.position_margin),
-                   mink.VelocityLimit(ctl.model, dict(zip(problem.robot.joints, ctl.joint_speeds(problem.robot.joints))))]
+                   mink.VelocityLimit(ctl.model, dict(zip(problem.robot.joints, ctl.joint_speeds(problem.robot.joints), strict=True)))]
     ours, peer = [], []
     for q, _, _, k in states:
         ctl.configuration.update(q)
@@ -388,9 +387,10 @@ def scaling(argv: list[str]) -> int:
                 rows.append({"backend": backend, "workers": n, "skipped": f"{type(err).__name__}: {err}"})
                 continue
             specs = plan(cfg, settings.run_overrides, code_version(Path(__file__).resolve().parents[2], cfg.store))
-            t0 = time.perf_counter()
             done = run_grid(specs, RunStore(Path(tmp) / "runs"), cfg.parallel, Path(tmp), store_settings=cfg.store)
-            wall = time.perf_counter() - t0
+            # the runner's own time for the runs (the engine's start included), from its log
+            executed = [ln for ln in (Path(tmp) / "table2.log").read_text().splitlines() if " executed " in ln][-1]
+            wall = float(executed.split(" roll-outs in ")[1].split(" s ")[0])
         own = sum(float(r["wall_s"] or 0) for r in done)
         rollouts = sum(int(r["n_evaluations"] or 0) for r in done)
         rows.append({"backend": backend, "workers": n, "runs": len(done), "rollouts": rollouts, "wall_s": wall,

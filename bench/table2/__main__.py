@@ -5,7 +5,8 @@ not yet in the cache, then write runs.csv, Table II, Figs. 5–9 and report.md i
     python -m bench.table2 quick=true                        # reduced budgets (make table2 QUICK=1)
     python -m bench.table2 'grid.inits=[r1,all]' grid.optimizers=[cobyla] controller=weighted
 
-Bad input ends with one line on stderr and exit status 2; a grid interrupted by a dead worker
+Bad input ends with one line on stderr and exit status 2; a grid with failed runs (kept with their
+reason, retried by the next launch) or interrupted by a dead worker
 ends with status 1, by Ctrl-C or SIGTERM with status 130 (run the same command again to resume).
 """
 
@@ -13,7 +14,7 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import Sequence
+from collections.abc import Sequence
 
 from omegaconf.errors import OmegaConfBaseException
 
@@ -25,9 +26,10 @@ EXIT_INPUT, EXIT_GRID, EXIT_INTERRUPTED = 2, 1, 130
 
 def run(settings: Settings) -> dict:
     """The whole pipeline for composed settings; returns what was written."""
-    from bench.table2.aggregate import runs_frame, write_tables
-    from bench.table2.figures import make_figures
+    from bench.table2.aggregate import Histories, compare, runs_frame, write_comparison, write_parquets, write_tables
+    from bench.table2.figures import comparison_figures, make_figures
     from bench.table2.grid import plan
+    from bench.table2.reference import for_grid, version_warning
     from bench.table2.report import write_report
     from bench.table2.runner import exit_with_parent, run_grid
     from bench.table2.store import RunStore
@@ -41,24 +43,38 @@ def run(settings: Settings) -> dict:
     code = code_version(PROJECT_DIR, cfg.store)
     specs = plan(cfg, settings.run_overrides, code)
     store = RunStore(out / "runs")
+    reference, ref_notes = for_grid(cfg, specs, PROJECT_DIR, out)  # a reference with another task fails here
+    for note in ref_notes:
+        print(f"table2: note: {note}", file=sys.stderr)
     if bool(cfg.dry_run):
         return dry_run(specs, store)
-    environment = {"code_version": code, "git": git_state(PROJECT_DIR), "python": sys.version.split()[0],
-                   "packages": package_versions(cfg.store.packages)}
+    git, packages = git_state(PROJECT_DIR), package_versions(cfg.store.packages)
+    environment = {"code_version": code, "git": git, "python": sys.version.split()[0], "packages": packages}
     rows = run_grid(specs, store, cfg.parallel, out, environment)
-    df = runs_frame(rows)
+    df = runs_frame(rows, {s.key: s.perturbation for s in specs})
     inits = [str(i) for i in cfg.grid.inits]
     optimizers = [str(o) for o in cfg.grid.optimizers]
     table = write_tables(df, out, inits, optimizers, cfg.table)
+    histories = Histories(store, reference)
+    write_parquets(df, out, histories)  # runs.parquet, history.parquet
+    comparison = compare(df, code, histories, inits, reference)  # this grid beside the reference, per set
+    write_comparison(comparison, out)
     figures = make_figures(df, store, out, inits, optimizers, cfg.figures, cfg.table)
-    write_report(out, df, table, store, cfg, figures.notes, PROJECT_DIR)
+    across = comparison_figures(comparison, out, cfg.figures, cfg.table)  # Figs. 10-11
+    figures.written += across.written
+    figures.notes += across.notes
+    warning = version_warning(reference, code, packages, git) if reference else None
+    write_report(out, df, table, store, cfg, figures.notes, PROJECT_DIR, comparison=comparison, warning=warning)
+    if warning:
+        print(f"table2: note: {warning.replace('**', '').lstrip('> ')}", file=sys.stderr)
     for note in figures.notes:
         print(f"table2: note: {note}", file=sys.stderr)
     print((out / "table2.md").read_text())
     n_failed = int((df["status"] == "failed").sum())
     print(f"table2: {len(df)} runs ({n_failed} failed) in {time.perf_counter() - t0:.0f} s; wrote "
-          f"{out / 'runs.csv'}, table2.csv, table2.md, {', '.join(figures.written)}, report.md", file=sys.stderr)
-    return {"runs": df, "table": table, "figures": figures}
+          f"{out / 'runs.csv'}, runs.parquet, history.parquet, table2.csv, table2.md, comparison.csv, "
+          f"comparison_tests.csv, comparison_ranking.csv, {', '.join(figures.written)}, report.md", file=sys.stderr)
+    return {"runs": df, "table": table, "figures": figures, "comparison": comparison, "failed": n_failed}
 
 
 def dry_run(specs, store) -> dict:
@@ -82,7 +98,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(usage())
         return 0
     from bench.table2.runner import GridInterrupted
-
     from bench.table2.worker import handle_stop_signals
 
     # SIGTERM (kill, a scheduler's stop) ends the grid as Ctrl-C does: the runs in flight are
@@ -91,7 +106,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     try:
         settings = load_settings(argv)
-        run(settings)
+        written = run(settings)
         from bench.table2.html import after_grid  # the web page and its videos (docs/rendering.md)
         after_grid(settings)  # a failure there is a note: it never fails the grid
     except BenchError as err:
@@ -105,7 +120,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("\ntable2: interrupted; finished runs are kept: run the same command again to do the rest",
               file=sys.stderr)
         return EXIT_INTERRUPTED
-    return 0
+    # a failed run is kept with its reason and retried by the next launch; the status says so
+    return EXIT_GRID if written.get("failed") else 0
 
 
 if __name__ == "__main__":

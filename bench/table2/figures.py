@@ -10,6 +10,11 @@
 - ``fig9_torques.png``: the torques of ``figures.torque_joints`` (hips, torso, shoulders) on the
   same set, initial vs optimized.
 
+- ``fig10_ecdf.png``: across sets, COCO-style: the ECDF of F*/F_initial over every (set, run) of
+  each optimizer, this grid's and the reference's (`fig10_ecdf`);
+- ``fig11_data_profile.png``: the data profile: the fraction of (set, run) pairs that reached
+  I >= 10, 20, 30 % against the roll-outs spent (`fig11_data_profile`).
+
 Figs. 8–9 read the trajectories each run stored (``trajectory.csv.gz`` for x0,
 ``trajectory_best.csv.gz`` for its best point), so nothing is re-simulated here. A figure whose
 set is not in the grid (no r2, no all) is skipped; `make_figures` returns a note for each.
@@ -19,9 +24,9 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
 import matplotlib
 
@@ -169,7 +174,7 @@ def fig_starts(df: pd.DataFrame, inits: Sequence[str], optimizers: Sequence[str]
         return f"{path.name}: no set starts {kind} in this grid; the figure holds that note"
     panels = [("F_best", 1.0, "F* (Eq. 13)")] + ([("improvement", PERCENT, "I (%)")] if feasible else [])
     fig, axes = plt.subplots(len(panels), 1, figsize=(max(6, 1.1 * len(group) + 2), 3.4 * len(panels)), squeeze=False)
-    for ax, (column, scale, label) in zip(axes[:, 0], panels):
+    for ax, (column, scale, label) in zip(axes[:, 0], panels, strict=True):
         _boxes(ax, df, group, optimizers, column, scale, style)
         ax.set_ylabel(label)
     axes[0, 0].set_title(title + (f" ({', '.join(group)})"))
@@ -197,7 +202,7 @@ def _series_figure(initial: pd.DataFrame, best: dict, columns: Sequence[tuple[st
                    quantiles: Sequence[float], title: str, ncols: int) -> plt.Figure:
     nrows = math.ceil(len(columns) / ncols)
     fig, axes = plt.subplots(nrows, ncols, figsize=(5.2 * ncols, 2.8 * nrows), squeeze=False, sharex=True)
-    for ax, (column, label) in zip(axes.flat, columns):
+    for ax, (column, label) in zip(axes.flat, columns, strict=False):  # more panels than columns: some stay empty
         t = initial["t"].to_numpy()
         ax.plot(t, initial[column], color=INITIAL_COLOR, lw=1.0, ls="--", label="initial", zorder=3)
         for opt, frames in best.items():
@@ -259,6 +264,113 @@ def make_figures(df: pd.DataFrame, store: RunStore, out: Path, inits: Sequence[s
     for name, draw in jobs:
         path = out / name
         path.unlink(missing_ok=True)  # never leave a figure of an earlier grid in place
+        note = draw(path)
+        if note:
+            report.notes.append(note)
+        if path.is_file():
+            report.written.append(name)
+    return report
+
+
+# -- Figs. 10-11: across sets, COCO-style (this grid beside the reference) ----------------------
+
+def _group_styles(groups: Sequence[tuple[str, str, int]], names: DictConfig) -> dict[tuple, dict]:
+    """(optimizer, source, budget) -> line colour (by optimizer), style (solid: this grid,
+    dashed: the reference) and label."""
+    cmap = plt.get_cmap("tab10")
+    colors: dict[str, object] = {}
+    out = {}
+    for opt, source, budget in groups:
+        colors.setdefault(opt, cmap(len(colors) % cmap.N))
+        name = str(names.get(opt, opt)) if names is not None else opt
+        out[(opt, source, budget)] = {"color": colors[opt], "ls": "-" if source == "this" else "--",
+                                      "label": f"{name} ({source}, K = {budget})"}
+    return out
+
+
+def _groups_of(runs: pd.DataFrame) -> list[tuple[str, str, int]]:
+    ordered = runs.assign(_src=(runs["source"] != "this").astype(int)).sort_values("_src", kind="stable")
+    return list(dict.fromkeys((str(o), str(s), int(b)) for o, s, b in
+                              ordered[["optimizer", "source", "budget"]].itertuples(index=False)))
+
+
+def fig10_ecdf(runs: pd.DataFrame, names: DictConfig, path: Path, dpi: int) -> str | None:
+    """Fig. 10: the empirical distribution of F*/F_initial over every (set, run) of each
+    optimizer, source and budget (the runs with an I: a feasible start); a note when none."""
+    from bench.table2.stats import samples
+
+    ok = samples(runs)
+    title = "Fig. 10 — ECDF of F*/F_initial over every (set, run)"
+    if ok.empty:
+        _note_figure(path, title, "No run of this comparison has an improvement (every start infeasible or failed).",
+                     dpi)
+        return f"{path.name}: no run has an improvement; the figure holds that note"
+    groups = _groups_of(ok)
+    styles = _group_styles(groups, names)
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for g in groups:
+        sel = ok[(ok["optimizer"] == g[0]) & (ok["source"] == g[1]) & (ok["budget"] == g[2])]
+        ratio = np.sort(1.0 - sel["I"].to_numpy(dtype=float) / PERCENT)
+        y = np.arange(1, ratio.size + 1) / ratio.size
+        st = styles[g]
+        ax.step(np.concatenate([[ratio[0]], ratio]), np.concatenate([[0.0], y]), where="post", color=st["color"],
+                ls=st["ls"], lw=LINE_WIDTH, label=f"{st['label']}: {ratio.size} runs, {sel['init'].nunique()} sets")
+    ax.axvline(1.0, color=INITIAL_COLOR, ls=":", lw=1)
+    ax.set_xlabel("F* / F_initial (1 − I; lower is better)")
+    ax.set_ylabel("fraction of (set, run) pairs ≤ x")
+    ax.set_ylim(0, 1.02)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    _save(fig, path, dpi)
+    return None
+
+
+def fig11_data_profile(hits: pd.DataFrame, names: DictConfig, path: Path, dpi: int) -> str | None:
+    """Fig. 11: the data profile: for each target I (10, 20, 30 %), the fraction of (set, run)
+    pairs of each optimizer, source and budget whose best feasible F had reached it after r
+    roll-outs (x0 included), against r (log scale); a note when no run has a history."""
+    title = "Fig. 11 — data profile: (set, run) pairs that reached I ≥ target, against roll-outs"
+    if hits.empty:
+        _note_figure(path, title, "No run of this comparison has both an improvement and a history.csv.", dpi)
+        return f"{path.name}: no run has an improvement and a history; the figure holds that note"
+    groups = _groups_of(hits)
+    styles = _group_styles(groups, names)
+    targets = sorted(set(hits["target"]))
+    r_max = int(max(b for _, _, b in groups)) + 1
+    r = np.unique(np.round(np.geomspace(1, r_max, 200)).astype(int))
+    fig, axes = plt.subplots(1, len(targets), figsize=(4.2 * len(targets), 3.8), sharey=True, squeeze=False)
+    for ax, target in zip(axes[0], targets, strict=True):
+        for g in groups:
+            sel = hits[(hits["optimizer"] == g[0]) & (hits["source"] == g[1]) & (hits["budget"] == g[2])
+                       & (hits["target"] == target)]["rollouts"].to_numpy(dtype=float)
+            if sel.size == 0:
+                continue
+            st = styles[g]
+            x = r[r <= g[2] + 1]
+            ax.step(x, (sel[None, :] <= x[:, None]).mean(axis=1), where="post", color=st["color"], ls=st["ls"],
+                    lw=LINE_WIDTH, label=f"{st['label']}: {sel.size} pairs")
+        ax.set_xscale("log")
+        ax.set_title(f"I ≥ {target:g} %", fontsize=10)
+        ax.set_xlabel("roll-outs (x0 included)")
+        ax.grid(alpha=0.3, which="both")
+    axes[0, 0].set_ylabel("fraction of (set, run) pairs")
+    axes[0, 0].set_ylim(0, 1.02)
+    axes[0, -1].legend(fontsize=6, loc="upper left")
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    _save(fig, path, dpi)
+    return None
+
+
+def comparison_figures(comp, out: Path, cfg: DictConfig, table_cfg: DictConfig) -> FigureReport:
+    """Figs. 10-11 of a `bench.table2.aggregate.Comparison` into `out`."""
+    report = FigureReport()
+    dpi = int(cfg.dpi)
+    for name, draw in (("fig10_ecdf.png", lambda p: fig10_ecdf(comp.runs, table_cfg.names, p, dpi)),
+                       ("fig11_data_profile.png", lambda p: fig11_data_profile(comp.hits, table_cfg.names, p, dpi))):
+        path = out / name
+        path.unlink(missing_ok=True)
         note = draw(path)
         if note:
             report.notes.append(note)

@@ -16,8 +16,8 @@ key, so a run has exactly the key it had before perturbed starts existed.
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 from hydra import compose, initialize_config_dir
 from hydra.errors import HydraException
@@ -62,7 +62,8 @@ class RunSpec:
     @property
     def label(self) -> str:
         """``optimizer/init/seed`` for logs (``/p<index>`` added for a perturbed start)."""
-        return f"{self.optimizer}/{self.init}/s{self.seed}" + (f"/p{self.perturbation}" if self.perturbation >= 0 else "")
+        start = f"/p{self.perturbation}" if self.perturbation >= 0 else ""
+        return f"{self.optimizer}/{self.init}/s{self.seed}{start}"
 
     @property
     def max_rollouts(self) -> int:
@@ -137,14 +138,15 @@ def plan(grid_cfg: DictConfig, run_overrides: Sequence[str], code_version: str) 
                     base = compose(config_name=RUN_CONFIG, overrides=[f"init={init}", f"optimizer={optimizer}", *run_overrides])
                     budget = _budget(grid, optimizer, base)
                     for seed in seeds_of(grid, optimizer):
-                        for p in perturbations_of(grid, optimizer):
+                        starts = perturbations_of(grid, optimizer)
+                        for p in starts:
                             cfg = base.copy()
                             cfg.seed = seed
                             cfg.optimizer.budget = budget
                             if p != PLAIN:
                                 with open_dict(cfg):
                                     cfg.task.x0_perturbation = {"index": p, "scale": PERTURB_SCALE}
-                            if i == 0 and seed == seeds_of(grid, optimizer)[0] and p == perturbations_of(grid, optimizer)[0]:
+                            if i == 0 and seed == seeds_of(grid, optimizer)[0] and p == starts[0]:
                                 instantiate(cfg.optimizer)  # fail fast on bad optimizer settings
                             text = OmegaConf.to_yaml(cfg, resolve=True)
                             specs.append(RunSpec(optimizer, init, seed, budget, run_key(optimizer, text, code_version),

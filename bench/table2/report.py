@@ -10,15 +10,16 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Sequence
 from datetime import datetime
 from pathlib import Path
-from typing import Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from bench.table2.aggregate import DOUBLE_SLASH, FAILED, INFEASIBLE_START, PERCENT, SLASH
+from bench.table2.aggregate import DOUBLE_SLASH, FAILED, INFEASIBLE_START, PERCENT, SLASH, runs_per_set
 from bench.table2.figures import best_so_far
 from bench.table2.store import RunStore, atomic_write_text
 
@@ -175,7 +176,8 @@ def claim_improvement(table: pd.DataFrame, paper: DictConfig, opt: str, name: st
     rows = OmegaConf.to_container(paper.rows)
     ours_ok, _ = _feasible_sets(table)
     sub = table[table["init"].isin(ours_ok) & (table[f"{opt}_runs"] > 0)]
-    common = sub[sub["init"].map(lambda i: i in rows and rows[i]["F_initial"] is not None)]
+    in_paper = [i for i in sub["init"] if i in rows and rows[i]["F_initial"] is not None]
+    common = sub[sub["init"].isin(in_paper)]  # (isin: a boolean Series of no rows would select columns)
     extra = sub[~sub["init"].isin(common["init"])]
     p = _paper_i(paper, opt, list(common["init"]))
     several = bool((sub[f"{opt}_runs"] > 1).any())
@@ -458,6 +460,13 @@ def _set_summary(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows).set_index("init") if rows else pd.DataFrame()
 
 
+
+def _pair(old: pd.Series | None, new: pd.Series, col: str, fmt: Callable[[Any], str] = str) -> str:
+    """``old → new`` for one cell of the v1 → v2 table ("–" where a side lacks it)."""
+    left = "–" if old is None or col not in old or pd.isna(old[col]) else fmt(old[col])
+    right = "–" if col not in new or pd.isna(new[col]) else fmt(new[col])
+    return f"{left} → {right}"
+
 def previous_grid(df: pd.DataFrame, store: RunStore, grid: DictConfig, project: Path) -> list[str]:
     """"v1 → v2": this grid beside an earlier one (``report.previous``), set by set, and what
     changed between them. Nothing when no earlier grid is configured or found."""
@@ -481,15 +490,9 @@ def previous_grid(df: pd.DataFrame, store: RunStore, grid: DictConfig, project: 
     for init in [i for i in new.index if i in old.index] + [i for i in new.index if i not in old.index]:
         o = old.loc[init] if init in old.index else None
         n = new.loc[init]
-
-        def pair(col: str, fmt=lambda v: v) -> str:
-            left = "–" if o is None or col not in o or pd.isna(o[col]) else fmt(o[col])
-            right = "–" if col not in n or pd.isna(n[col]) else fmt(n[col])
-            return f"{left} → {right}"
-
-        F = (lambda v: f"{v:.1f}")
-        feasible = pair("feasible", lambda v: "yes" if v else "no")
-        out.append(f"| {init} | {feasible} | {pair('F_initial', F)} | {pair('cobyla')} | {pair('ccmaes')} |")
+        feasible = _pair(o, n, "feasible", lambda v: "yes" if v else "no")
+        cells = [_pair(o, n, "F_initial", lambda v: f"{v:.1f}"), _pair(o, n, "cobyla"), _pair(o, n, "ccmaes")]
+        out.append(f"| {init} | {feasible} | {' | '.join(cells)} |")
     flipped = [i for i in new.index if i in old.index and bool(old.loc[i, "feasible"]) != bool(new.loc[i, "feasible"])]
     out += ["", f"What changed between {a} and {b} (the task and the model, not the optimizers):", ""]
     out += [f"- {c}" for c in prev_cfg.get("changes") or []]
@@ -505,8 +508,9 @@ def previous_grid(df: pd.DataFrame, store: RunStore, grid: DictConfig, project: 
 
 
 def write_report(out: Path, df: pd.DataFrame, table: pd.DataFrame, store: RunStore, grid: DictConfig,
-                 notes: Sequence[str], project: Path) -> None:
-    """report.md in `out`."""
+                 notes: Sequence[str], project: Path, comparison=None, warning: str | None = None) -> None:
+    """report.md in `out`; `comparison` (`bench.table2.aggregate.Comparison`) adds its section
+    after Table II, `warning` (`bench.table2.reference.version_warning`) a paragraph at the top."""
     paper = OmegaConf.load(project / str(grid.report.paper))
     optimizers = [str(o) for o in grid.grid.optimizers]
     names = grid.table.names
@@ -519,13 +523,19 @@ def write_report(out: Path, df: pd.DataFrame, table: pd.DataFrame, store: RunSto
         f"{'; QUICK preset' if bool(grid.quick) else ''}.",
         f"Grid: sets {', '.join(map(str, grid.grid.inits))}; " + ", ".join(
             f"{o} K = {'/'.join(map(str, sorted(set(df[df['optimizer'] == o]['budget']))))} × "
-            f"{df[df['optimizer'] == o]['seed'].nunique()} run(s)" for o in optimizers) + ".", "",
+            f"{runs_per_set(df, o)} run(s)" for o in optimizers) + ".", "",
         "## Table II side by side", "",
         "F* and I in %; several runs: median (q1 – q3). \"/\": start infeasible; \"//\": the optimizer cannot start. "
         "Our table alone, in the paper's layout: table2.md.", "",
         side_by_side(table, paper, optimizers, names),
-        "## The paper's claims, point by point", "",
     ]
+    if warning:
+        lines[2:2] = [warning, ""]
+    if comparison is not None:
+        perturbed = [o for o in optimizers
+                     if "perturbation" in df and (df[df["optimizer"] == o]["perturbation"] >= 0).any()]
+        lines += comparison_section(comparison, names, perturbed)
+    lines += ["## The paper's claims, point by point", ""]
     lines += claim_feasibility(table, paper, store, df)
     lines += claim_improvement(table, paper, "cobyla", "COBYLA")
     lines += claim_improvement(table, paper, "ccmaes", "CCMA-ES")
@@ -658,3 +668,126 @@ def _codes(df: pd.DataFrame, store: RunStore) -> list[str]:
         except (OSError, ValueError):
             continue
     return out
+
+
+# -- this grid beside the reference: the statistics (issue 15) -------------------------------------
+
+def _name(names: DictConfig, opt: str) -> str:
+    return str(names.get(opt, opt)) if names is not None else opt
+
+
+def _pct(v, decimals: int = 1) -> str:
+    return "–" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{decimals}f}"
+
+
+def _p(v) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "–"
+    return f"{v:.2g}" if v >= 1e-3 else f"{v:.1e}"
+
+
+def _reading(row, names: DictConfig) -> str:
+    """A test's verdict at ALPHA after Holm, in words."""
+    from bench.table2.stats import ALPHA
+
+    a, b = _name(names, row["optimizer_a"]), _name(names, row["optimizer_b"])
+    if row["smallest_p"] > ALPHA:
+        return f"cannot tell: {row['n_a']} and {row['n_b']} runs allow p ≥ {_p(row['smallest_p'])}"
+    if row["p_holm"] < ALPHA:
+        return f"**{a if row['a12'] > 0.5 else b} better**"
+    return "no difference shown"
+
+
+def comparison_section(comp, names: DictConfig, perturbed: Sequence[str] = ()) -> list[str]:
+    """report.md's section on the comparison (`bench.table2.aggregate.Comparison`): per set the
+    median I with its bootstrap CI and IQR, the pairwise tests with Holm's correction and A12,
+    the fixed-budget ranking, the across-set summary (Figs. 10-11), and how it is computed."""
+    from bench.table2.stats import ALPHA, BOOTSTRAP_SEED, CI_LEVEL, RESAMPLES, TARGETS
+
+    ref = comp.reference
+    title = "## Beside the reference: which optimizer improves more, and how sure" if ref is not None else \
+        "## Statistics per set"
+    out = [title, ""]
+    if ref is not None:
+        counts = ref.runs.groupby("optimizer", sort=False).size()
+        out.append(f"Reference: `{ref.label}`, {len(ref.runs)} runs on this grid's sets ("
+                   + ", ".join(f"{_name(names, o)} {n}" for o, n in counts.items()) + "), read as they are "
+                   "(not re-run). Sources: *this* grid, *reference*.")
+    else:
+        out.append("No reference (`reference=null`, or the default one was not used: see the notes): this grid's "
+                   "runs alone.")
+    out += [f"- {n}" for n in comp.notes]
+    out += ["", "I = Eq. 18 in %, one value per run (runs from an infeasible start have none). Files: "
+            "comparison.csv, comparison_tests.csv, comparison_ranking.csv; Figs. 10–11.", "",
+            f"### Per set: median I, its {CI_LEVEL:.0%} CI, the IQR", "",
+            "| set | optimizer | source | K | runs | median I (%) | 95 % CI | q1 – q3 |",
+            "|---|---|---|---:|---:|---:|---|---|"]
+    for r in comp.summary.itertuples():
+        med = r.note if r.note and r.n_runs == 0 else _pct(r.median_improvement, 2)
+        ci = "–" if math.isnan(r.ci_low) else f"{r.ci_low:.2f} – {r.ci_high:.2f}"
+        iqr = "–" if r.n_runs < 2 else f"{r.q1:.2f} – {r.q3:.2f}"
+        out.append(f"| {r.init} | {_name(names, r.optimizer)} | {r.source} | {r.budget} | {r.n_runs} | {med} | {ci} | "
+                   f"{iqr} |")
+    out += ["", "### Tests: does one improve more than the other?", ""]
+    tests = comp.tests
+    if tests.empty:
+        out.append("- No set has two groups with at least 2 runs each: nothing to test (a deterministic optimizer "
+                   "needs `grid.perturb_starts=N`, a stochastic one `grid.seeds=N`).")
+    else:
+        out += [f"Two-sided Mann–Whitney U per set; p (Holm): Holm's correction over the sets of the same pair; "
+                f"A12 = P(a run of a improves more than a run of b); read at α = {ALPHA} after Holm.", "",
+                "| set | a | b | at K | runs a / b | median I a / b (%) | p | p (Holm) | A12 | reading |",
+                "|---|---|---|---:|---|---|---:|---:|---:|---|"]
+        for _, r in tests.iterrows():
+            a, b = (f"{_name(names, r[f'optimizer_{s}'])} ({r[f'source_{s}']}"
+                    + ("" if r[f"budget_{s}"] == r["budget"] else f", K = {r[f'budget_{s}']}") + ")" for s in "ab")
+            at = "own" if math.isnan(r["budget"]) else str(int(r["budget"]))
+            out.append(f"| {r['init']} | {a} | {b} | {at} | {r['n_a']} / {r['n_b']} | {_pct(r['median_a'], 2)} / "
+                       f"{_pct(r['median_b'], 2)} | {_p(r['p_value'])} | {_p(r['p_holm'])} | {r['a12']:.2f} | "
+                       f"{_reading(r, names)} |")
+        n_sig = int((tests["p_holm"] < ALPHA).sum())
+        out += ["", f"- {n_sig} of {len(tests)} comparisons differ at α = {ALPHA} after Holm's correction."]
+    out += ["", "### Fixed-budget ranking per set", "",
+            "Median I after the smallest budget any group of the set ran with (the larger budgets' runs read "
+            "from their histories at that many roll-outs); 1 = the largest.", ""]
+    for init, rows in comp.ranking.groupby("init", sort=False):
+        items = ", ".join(f"{r.rank}. {_name(names, r.optimizer)} ({r.source}) {r.median_improvement:.1f} %"
+                          for r in rows.itertuples())
+        out.append(f"- {init} at {int(rows['budget'].iloc[0])} roll-outs: {items}.")
+    if comp.ranking.empty:
+        out.append("- No set has a group with an improvement.")
+    out += ["", "### Across sets (Figs. 10–11)", ""]
+    if comp.hits.empty:
+        out.append("- No run with an improvement and a history: Figs. 10–11 hold a note.")
+    else:
+        cols = " | ".join(f"I ≥ {t:g} %" for t in TARGETS)
+        out += ["Per optimizer, over every (set, run) pair with an improvement: the share that reached each target "
+                "within its budget (Fig. 11's right end) and the median F*/F_initial (Fig. 10).", "",
+                f"| optimizer | source | K | (set, run) pairs | sets | {cols} | median F*/F_initial |",
+                "|---|---|---:|---:|---:|" + "---:|" * len(TARGETS) + "---:|"]
+        for (opt, source, budget), h in comp.hits.groupby(["optimizer", "source", "budget"], sort=False):
+            pairs = h[h["target"] == TARGETS[0]]
+            shares = " | ".join(f"{(h[h['target'] == t]['rollouts'] <= budget + 1).mean():.0%}" for t in TARGETS)
+            runs = comp.runs[(comp.runs["optimizer"] == opt) & (comp.runs["source"] == source)
+                             & (comp.runs["budget"] == budget) & comp.runs["improvement"].notna()
+                             & (comp.runs["status"] != FAILED)]
+            ratio = float(np.median(1 - runs["improvement"])) if len(runs) else math.nan
+            out.append(f"| {_name(names, opt)} | {source} | {budget} | {len(pairs)} | {pairs['init'].nunique()} | "
+                       f"{shares} | {_pct(ratio, 3)} |")
+    out += ["", "### How these numbers are made", "",
+            f"- Median CI: percentile bootstrap, {RESAMPLES:,} resamples of the runs with replacement, "
+            f"`numpy.random.default_rng({BOOTSTRAP_SEED})` (reproducible to the bit); none for one run.",
+            "- Mann–Whitney U, two-sided (`scipy.stats.mannwhitneyu`): the exact distribution when the pooled runs "
+            "have no ties, else the normal approximation with tie and continuity corrections (the `method` column). "
+            "The smallest p the exact test can give is 2 / C(m + n, m): 2 runs against 5 can never reach 0.05.",
+            "- Holm's step-down correction within each pair of groups, over the sets (the family-wise error rate "
+            "of one question: \"does a differ from b anywhere?\").",
+            "- A12 (Vargha–Delaney) = P(I_a > I_b) + ½ P(I_a = I_b): 0.5 no effect; 0.56 / 0.64 / 0.71 small / medium "
+            "/ large.",
+            "- Groups with different budgets are compared at the smaller one: the larger-budget runs' I after that "
+            "many roll-outs, from their history.csv."]
+    if perturbed:
+        out.append(f"- Perturbed starts ({', '.join(_name(names, o) for o in perturbed)}): each run starts from x0 + "
+                   "1e-6 (upper − lower) z, z ~ N(0, 1) from `numpy.random.default_rng(p)`, p = 0 … N−1 "
+                   "(`grid.perturb_starts`); its I is against its own start's F.")
+    return out + [""]

@@ -145,10 +145,21 @@ def holm(p_values: Sequence[float] | np.ndarray) -> np.ndarray:
 
 # -- one run ---------------------------------------------------------------------------------
 
+def _start_f(history: pd.DataFrame, f_initial: float) -> float:
+    """F of the start: the history's roll-out 0 (full precision: runs.csv rounds F_initial to 10
+    digits), else `f_initial`."""
+    first = history[history["index"] == 0]
+    if len(first):
+        return float(first["f"].iloc[0])
+    return float(f_initial)
+
+
 def improvement_at(history: pd.DataFrame, f_initial: float, budget: int) -> float:
     """A run's I (%) after its first `budget` roll-outs past x0 (history rows with index <=
-    budget): 100 (F_initial − best feasible f) / |F_initial| (0 when none beats the start);
-    NaN when F_initial is not finite or 0."""
+    budget): 100 (F_initial − best feasible f) / |F_initial| (0 when none beats the start), with
+    F_initial the history's roll-out 0 where it has one (else `f_initial`); NaN when it is not
+    finite or 0."""
+    f_initial = _start_f(history, f_initial)
     if not math.isfinite(f_initial) or f_initial == 0:
         return math.nan
     h = history[history["index"] <= budget]
@@ -159,7 +170,9 @@ def improvement_at(history: pd.DataFrame, f_initial: float, budget: int) -> floa
 
 def first_hits(history: pd.DataFrame, f_initial: float, targets: Sequence[float] = TARGETS) -> list[float]:
     """For each target I (%), the roll-outs a run had simulated (x0 included: history index + 1)
-    when its best feasible F first reached it; inf when it never did."""
+    when its best feasible F first reached it; inf when it never did (F_initial: as in
+    `improvement_at`)."""
+    f_initial = _start_f(history, f_initial)
     out = []
     feasible = history["feasible"].astype(bool).to_numpy()
     f = np.where(feasible, history["f"].to_numpy(dtype=float), np.inf)
@@ -291,7 +304,8 @@ def pairwise_tests(runs: pd.DataFrame, at_budget: AtBudget | None = None, min_ru
             "init": ga[0], "optimizer_a": ga[1], "source_a": ga[2], "budget_a": int(ga[3]),
             "optimizer_b": gb[1], "source_b": gb[2], "budget_b": int(gb[3]),
             "budget": budget if at_a and at_b else math.nan,
-            "n_a": int(xa.size), "n_b": int(xb.size), "median_a": float(np.median(xa)), "median_b": float(np.median(xb)),
+            "n_a": int(xa.size), "n_b": int(xb.size),
+            "median_a": float(np.median(xa)), "median_b": float(np.median(xb)),
             "u": test.u, "p_value": test.p_value, "method": test.method, "a12": a12(xa, xb),
             "smallest_p": smallest_p(int(xa.size), int(xb.size)),
         })

@@ -49,7 +49,8 @@ def test_perturb_starts_gives_a_deterministic_optimizer_n_starts():
         assert OmegaConf.to_container(cfg.task.x0_perturbation) == {"index": s.perturbation, "scale": PERTURB_SCALE}
         assert s.label.endswith(f"/p{s.perturbation}")
     ccmaes = [s for s in specs if s.optimizer == "ccmaes"]  # stochastic: its seeds, unperturbed, same keys
-    assert {(s.optimizer, s.init, s.seed): s.key for s in ccmaes} == {k: v for k, v in plain.items() if k[0] == "ccmaes"}
+    assert {(s.optimizer, s.init, s.seed): s.key for s in ccmaes} == {k: v for k, v in plain.items()
+                                                                       if k[0] == "ccmaes"}
 
 
 def test_perturb_starts_is_checked():
