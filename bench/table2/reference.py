@@ -35,8 +35,10 @@ from omegaconf import DictConfig, OmegaConf
 from bench.config import CONF_DIR
 from bench.errors import BenchError
 from bench.schema import show
+from bench.table2.aggregate import HISTORY_KEYS
 
 RUNS_CSV = "runs.csv"
+HISTORY_PARQUET = "history.parquet"
 SESSIONS = "sessions.jsonl"
 FREEZE_GLOB = "environment-freeze-*.txt"
 VARIED_TOP = ("optimizer", "seed", "hydra")  # what the grid varies per run: never part of "the task"
@@ -68,6 +70,7 @@ class Reference:
     runs: pd.DataFrame
     environments: dict[str, dict] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    _parquet: pd.DataFrame | None = field(default=None, repr=False)  # history.parquet, read on first use
 
     def run_dir(self, key: str) -> Path:
         """A reference run's folder."""
@@ -82,9 +85,19 @@ class Reference:
         return loaded if isinstance(loaded, dict) else None
 
     def history(self, key: str) -> pd.DataFrame | None:
-        """A reference run's history.csv, or None."""
+        """A reference run's roll-outs: its runs/<key>/history.csv, else its rows of the folder's
+        history.parquet (a committed reference keeps only that: the grid's every roll-out in one
+        compressed file), or None."""
         path = self.run_dir(key) / "history.csv"
-        return pd.read_csv(path) if path.is_file() else None
+        if path.is_file():
+            return pd.read_csv(path)
+        if self._parquet is None:
+            file = self.path / HISTORY_PARQUET
+            self._parquet = pd.read_parquet(file) if file.is_file() else pd.DataFrame(columns=["key"])
+        rows = self._parquet[self._parquet["key"] == key]
+        if not len(rows):
+            return None
+        return rows.drop(columns=[c for c in HISTORY_KEYS if c in rows]).reset_index(drop=True)
 
     @property
     def code_versions(self) -> list[str]:

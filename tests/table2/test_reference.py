@@ -204,3 +204,23 @@ def test_first_difference_skips_what_the_grid_varies():
     assert first_difference(here, there) == ("controller.hierarchy", "cascade", "absent")
     assert first_difference(here, there, ignore=["controller.hierarchy"]) is None
     assert first_difference(there, {**there, "promp": {"n_basis": 5}})[0] == "promp"
+
+
+def test_a_reference_with_only_history_parquet(tmp_path):
+    """A committed reference keeps its roll-outs in one history.parquet (no runs/<key>/history.csv):
+    a run's history reads the same from it."""
+    from bench.table2.aggregate import history_frame, write_parquet
+    from bench.table2.reference import load
+
+    ref = make_reference(tmp_path / "reference")
+    runs = pd.read_csv(ref / "runs.csv")
+    runs["perturbation"] = -1
+    csvs = {k: pd.read_csv(ref / "runs" / k / "history.csv") for k in runs["key"]}
+    write_parquet(history_frame(runs, lambda _source, key: csvs[key]), ref / "history.parquet")
+    for key in runs["key"]:
+        (ref / "runs" / key / "history.csv").unlink()
+    reference, _ = load(str(ref), PROJECT_DIR, list(INITS))
+    assert reference is not None
+    for key, csv in csvs.items():
+        pd.testing.assert_frame_equal(reference.history(key), csv, check_dtype=False)
+    assert reference.history("no-such-run") is None
