@@ -95,7 +95,8 @@ def main(argv: list[str]) -> int:
     df.to_csv(out / "initial_sets.csv", index=False)
     (out / "initial_sets.md").write_text(markdown(df))
     shown = [c for c in ("init", "F_initial", "feasible_initial", *MARGINS, "torso_pitch_max_deg",
-                         "knee_flexion_at_grasp_deg", "waist_drop_at_grasp", "palm_drop_at_grasp", "stop_torque_share") if c in df]
+                         "knee_flexion_at_grasp_deg", "waist_drop_at_grasp", "palm_drop_at_grasp", "stop_torque_share")
+             if c in df]
     print(df[shown].to_string(index=False, float_format=lambda v: f"{v:.3f}"))
     print(f"wrote {out / 'initial_sets.csv'} and {out / 'initial_sets.md'}")
     return 0

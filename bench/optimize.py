@@ -40,7 +40,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from numbers import Integral
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeGuard, cast
 
 import numpy as np
 
@@ -271,10 +271,12 @@ class RecordedProblem:
         if isinstance(raw, Evaluation):
             return raw
         try:
-            return Evaluation(raw.f, raw.g, getattr(raw, "info", None))
+            # a missing info (None) becomes {} in Evaluation.__post_init__
+            return Evaluation(raw.f, raw.g, cast(dict, getattr(raw, "info", None)))
         except (AttributeError, TypeError, ValueError) as e:
             raise BenchError(
-                f"problem.evaluate returned {type(raw).__name__}; expected an object with a float .f and an array .g ({e})"
+                f"problem.evaluate returned {type(raw).__name__};"
+                f" expected an object with a float .f and an array .g ({e})"
             ) from None
 
     def _lookup_or_simulate(self, xa: np.ndarray, call: int) -> Evaluation:
@@ -420,7 +422,7 @@ class RunResult:
         return df.astype({"index": "int64", "feasible": "bool"})
 
 
-def _is_int(v: Any) -> bool:
+def _is_int(v: Any) -> TypeGuard[int]:
     return isinstance(v, Integral) and not isinstance(v, bool)
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import mujoco
 import numpy as np
@@ -121,7 +121,8 @@ def check_initial_posture(robot: Robot, controller: Any) -> None:
         q = robot.qpos0[adr]
         if not lo + margin - 1e-12 <= q <= hi - margin + 1e-12:
             raise BenchError(f"robot.initial_posture.{joint}: {q:.4f} rad is outside the controller's joint limits "
-                             f"[{lo + margin:.4f}, {hi - margin:.4f}] rad (the range less position_margin and the servo's sag)")
+                             f"[{lo + margin:.4f}, {hi - margin:.4f}] rad "
+                             f"(the range less position_margin and the servo's sag)")
 
 
 def early_stop(task: DictConfig) -> EarlyStop | None:
@@ -130,9 +131,10 @@ def early_stop(task: DictConfig) -> EarlyStop | None:
     spec = task.get("early_stop")
     if spec is None:
         return None
-    stop = EarlyStop(**OmegaConf.to_container(spec))
+    stop = EarlyStop(**cast(dict[str, Any], OmegaConf.to_container(spec)))
     if not stop.tilt > float(task.max_tilt):
-        raise BenchError(f"task.early_stop.tilt: expected more than task.max_tilt = {task.max_tilt} rad, got {stop.tilt}")
+        raise BenchError(f"task.early_stop.tilt: expected more than task.max_tilt = {task.max_tilt} rad, "
+                         f"got {stop.tilt}")
     if not stop.root_height < float(task.min_root_height):
         raise BenchError(f"task.early_stop.root_height: expected less than task.min_root_height = "
                          f"{task.min_root_height} m, got {stop.root_height}")
@@ -149,21 +151,24 @@ def build(cfg: DictConfig) -> tuple[LiftProblem, dict[str, Any]]:
     controller.bind(robot.model, robot.sites, robot.joints, robot.static_sag)
     check_initial_posture(robot, controller)
     task = cfg.task
-    region = GraspRegion(**OmegaConf.to_container(task.grasp_region))
+    region = GraspRegion(**cast(dict[str, Any], OmegaConf.to_container(task.grasp_region)))
     rollout = Rollout(robot, controller, region, early_stop(task))
     recordings = load_demos(list(cfg.init.paths))
     rt = cfg.retarget
     promps, k_used = fit_references(
-        recordings, robot, OmegaConf.to_container(rt.human_limbs), robot.limbs,
-        OmegaConf.to_container(rt.trajectories), int(cfg.promp.n_basis), float(cfg.promp.width), float(cfg.promp.ridge),
+        recordings, robot, cast(dict[str, list[str]], OmegaConf.to_container(rt.human_limbs)), robot.limbs,
+        cast(dict[str, dict[str, Any]], OmegaConf.to_container(rt.trajectories)), int(cfg.promp.n_basis),
+        float(cfg.promp.width), float(cfg.promp.ridge),
     )
     cost = instantiate(cfg.cost, _convert_="all")
     constraints = LiftConstraints(region, float(task.min_root_height), float(task.max_tilt))
     duration = float(np.mean([r.time_s[-1] for r in recordings]))
     problem = LiftProblem(
         rollout, cost, constraints, promps, list(task.optimized),
-        OmegaConf.to_container(task.bounds), duration, float(task.hold_s), float(task.failure_margin),
-        x0_perturbation=OmegaConf.to_container(task.x0_perturbation) if task.get("x0_perturbation") else None,
+        cast(dict[str, list[float]], OmegaConf.to_container(task.bounds)), duration, float(task.hold_s),
+        float(task.failure_margin),
+        x0_perturbation=(cast(dict[str, float], OmegaConf.to_container(task.x0_perturbation))
+                         if task.get("x0_perturbation") else None),
     )
     diagnostics = instantiate(cfg.diagnostics, _convert_="all") if cfg.get("diagnostics") else None
     return problem, {"ratios": k_used, "robot_changes": robot.changes, "duration_s": duration,

@@ -71,8 +71,10 @@ class LiftProblem:
         self.duration_s = duration_s
         self._sizes = [self.promps[n].n_basis for n in self.optimized]
         self.x0 = np.concatenate([self.promps[n].mean_w for n in self.optimized])
-        self.lower = np.concatenate([np.full(s, float(bounds[n][0])) for n, s in zip(self.optimized, self._sizes, strict=True)])
-        self.upper = np.concatenate([np.full(s, float(bounds[n][1])) for n, s in zip(self.optimized, self._sizes, strict=True)])
+        self.lower = np.concatenate([np.full(s, float(bounds[n][0]))
+                                     for n, s in zip(self.optimized, self._sizes, strict=True)])
+        self.upper = np.concatenate([np.full(s, float(bounds[n][1]))
+                                     for n, s in zip(self.optimized, self._sizes, strict=True)])
         if x0_perturbation is not None and int(x0_perturbation.get("index", -1)) >= 0:
             self.x0 = perturbed_start(self.x0, self.lower, self.upper, int(x0_perturbation["index"]),
                                       float(x0_perturbation["scale"]))
@@ -86,7 +88,8 @@ class LiftProblem:
     def weights(self, x: np.ndarray) -> dict[str, np.ndarray]:
         """Reference name -> weights: the optimized ones from x, the others their means."""
         out = {name: p.mean_w for name, p in self.promps.items()}
-        for name, part in zip(self.optimized, np.split(np.asarray(x, dtype=float), np.cumsum(self._sizes)[:-1]), strict=True):
+        for name, part in zip(self.optimized, np.split(np.asarray(x, dtype=float), np.cumsum(self._sizes)[:-1]),
+                              strict=True):
             out[name] = part
         return out
 

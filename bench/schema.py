@@ -369,7 +369,8 @@ RUN = Map(
                 })),
                 "x0_perturbation": Nullable(Map(required=("index", "scale"), fields={  # grid.perturb_starts
                     "index": Int(ge=-1, what="an integer >= -1 (-1: the plain start)"),
-                    "scale": Number(ge=0, what="a number >= 0 (the perturbation's std, a fraction of each bound's range)"),
+                    "scale": Number(ge=0, what="a number >= 0 "
+                                              "(the perturbation's std, a fraction of each bound's range)"),
                 })),
             }),
         "robot": Plugin(own={"bench.robot.": {

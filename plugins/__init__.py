@@ -1,1 +1,2 @@
-"""Registry entries (optimizers, controllers, QP solvers, demonstration sets, costs, robots), each chosen by a config file."""
+"""Registry entries (optimizers, controllers, QP solvers, demonstration sets, costs, robots), each chosen by a
+config file."""

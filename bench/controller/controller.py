@@ -35,7 +35,7 @@ from __future__ import annotations
 import copy
 import re
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, cast
 
 import mink
 import mujoco
@@ -104,7 +104,9 @@ class StackController:
         self._fallbacks = 0  # QPs the solver failed and the fallback solved (see qp_fallbacks)
         # Task configs stay plain data until `bind` (the controller is built with Hydra's
         # `_recursive_=False`): a task needs its name and the robot before it can exist.
-        self.task_configs = OmegaConf.to_container(tasks) if isinstance(tasks, DictConfig) else dict(tasks)
+        self.task_configs: dict[str, Any] = (
+            cast(dict[str, Any], OmegaConf.to_container(tasks)) if isinstance(tasks, DictConfig) else dict(tasks)
+        )
 
     def bind(self, model: mujoco.MjModel, sites: Mapping[str, str], joints: Sequence[str],
              joint_margins: Mapping[str, float] | None = None) -> None:
@@ -195,6 +197,7 @@ class StackController:
         for limit in self.limits:
             ineq = limit.compute_qp_inequalities(self.configuration, self.dt)
             if not ineq.inactive:
+                assert ineq.G is not None and ineq.h is not None  # mink's active limits set both
                 G.append(ineq.G)
                 h.append(ineq.h)
         return np.vstack(G), np.concatenate(h)
@@ -312,7 +315,7 @@ class HQPController(StackController):
         for fill, jac, err in self._python_tasks:
             fill(self.configuration, jac, err)
         gather_rows(*self._gather)
-        return [self._levels.level(k) for k in range(self._levels.count)]
+        return [self._levels.level(k) for k in range(self._levels.n_levels)]
 
     def solve(self) -> np.ndarray:
         self.level_rows()
@@ -339,7 +342,9 @@ class HQPController(StackController):
             try:
                 self._reference_rows = np.array([references[name] for name in self._follow_names], dtype=float)
             except KeyError as err:
-                raise BenchError(f"controller: unknown reference {err.args[0]!r} (known: {sorted(references)})") from None
+                raise BenchError(
+                    f"controller: unknown reference {err.args[0]!r} (known: {sorted(references)})"
+                ) from None
             self._follows[:, 2] = np.arange(len(self._follow_names))
             self._references = references
         targets, rows, gather, bounds = self._fused

@@ -131,12 +131,13 @@ class DaqpHierarchy:
         (infeasible hard constraints) or the re-solve does."""
         lb, ub = box_bounds(rows, self.n)
         G, h = (rows.C, rows.e) if rows.C.shape[0] else (None, None)
-        blocks = [levels.level(k) for k in range(levels.count)]
+        blocks = [levels.level(k) for k in range(levels.n_levels)]
         x, flag = self._run(blocks, G, h, lb, ub)
         self.last_exitflag = flag
         self.last_recovered_level = 0
         if flag not in OK_FLAGS:
             x = self._recover(levels, rows, blocks, G, h, lb, ub, flag)
+        assert x is not None  # _run returns an x with every flag in OK_FLAGS
         return x
 
     def solve_arrays(self, levels: Sequence[tuple[np.ndarray, np.ndarray]], G: np.ndarray | None = None,
@@ -155,6 +156,7 @@ class DaqpHierarchy:
         n = self.n
         nonempty = [(A, b) for A, b in levels if A.shape[0]]
         G, h = (G, h) if G is not None else self._no_G
+        assert h is not None  # G and h come together (constraint_rows, Rows)
         if G.shape[0]:
             G, h, lb, ub = self._rows_to_bounds(G, h, lb, ub)
         key = (G.shape[0], tuple(A.shape[0] for A, _ in nonempty))

@@ -56,7 +56,8 @@ class Levels(NamedTuple):
     edges: np.ndarray  # (L + 1,) int
 
     @property
-    def count(self) -> int:
+    def n_levels(self) -> int:
+        """L, the number of levels (not `count`: that would shadow tuple.count)."""
         return self.edges.size - 1
 
     def level(self, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -73,7 +74,8 @@ class Hierarchy(Protocol):
     (naming the level) when there is none. ``fallbacks`` counts levels its QP backend failed and
     a fallback solver solved (0 for a solver without one)."""
 
-    fallbacks: int
+    @property
+    def fallbacks(self) -> int: ...  # read-only here: an attribute or a property
 
     def solve(self, levels: Levels, rows: Rows) -> np.ndarray: ...
 

@@ -11,7 +11,7 @@ directly. Configs pick one (``conf/solver/*.yaml``).
 from __future__ import annotations
 
 from ctypes import c_int
-from typing import Any
+from typing import Any, cast
 
 import daqp
 import numpy as np
@@ -134,9 +134,10 @@ class DaqpSolver(Backend):
             rows = [M for M in (G, A) if M is not None]
             M = np.vstack(rows) if len(rows) > 1 else (rows[0] if rows else np.zeros((0, n)))
         else:
-            upper = h if mi else (b if me else np.zeros(0))
+            # mi > 0: G and h are given (_bounding_only keeps them in pairs); me > 0: A and b
+            upper = cast(np.ndarray, h if mi else (b if me else np.zeros(0)))
             blower = lower
-            M = G if mi else (A if me else np.zeros((0, n)))
+            M = cast(np.ndarray, G if mi else (A if me else np.zeros((0, n))))
         return self._call(P, q, M, upper, blower, sense)
 
     def solve_ranged(self, P: np.ndarray, q: np.ndarray, C: np.ndarray, lo: np.ndarray,
@@ -198,7 +199,8 @@ def _box_as_rows(
 ) -> tuple[np.ndarray | None, np.ndarray | None]:
     """Append the finite entries of lb ≤ x ≤ ub to G x ≤ h as ±unit rows."""
     eye = np.eye(n)
-    blocks_G = [] if G is None else [np.asarray(G.todense() if spa.issparse(G) else G)]
+    # G may come as a scipy sparse matrix (scipy is untyped: Any)
+    blocks_G = [] if G is None else [np.asarray(cast(Any, G).todense() if spa.issparse(G) else G)]
     blocks_h = [] if h is None else [h]
     if ub is not None:
         up = np.isfinite(ub)

@@ -36,13 +36,24 @@ from numba import njit
 FRAME, POSITION, COM, POSTURE, PYTHON = 0, 1, 2, 3, 4  # RowTask.kind: what a task's rows are
 _MINVAL = 1e-15  # MuJoCo's mjMINVAL, its smallest denominator
 
+# `task_rows`' arguments in two parts, each counted (mypy checks a call's number of arguments
+# through numba's signature): the table's 11 (`TaskTable.arguments`), the kinematics' 15.
+TableArguments = tuple[
+    np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+    np.ndarray, np.ndarray,
+]
+KinematicArrays = tuple[
+    np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+    np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+]
+
 
 class Kinematics:
     """The public arrays of a kinematic model and its data that the rows read (views: MjData's
     buffers never move, so they stay live as the data changes)."""
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        self.arrays = (
+        self.arrays: KinematicArrays = (
             model.body_weldid, model.body_dofnum, model.body_dofadr, model.body_rootid, model.body_parentid,
             model.body_mass, model.body_subtreemass, model.dof_parentid, model.site_bodyid,
             data.cdof, data.subtree_com, data.xipos, data.site_xpos, data.site_xmat, data.qpos,
@@ -84,7 +95,7 @@ class TaskTable:
             start += k
 
     @staticmethod
-    def alone(task, src_jac: np.ndarray) -> tuple:
+    def alone(task, src_jac: np.ndarray) -> TableArguments:
         """`task_rows`' table arguments for one task on its own, reading its live targets
         (nothing is shared: the task's targets stay where its stack keeps them)."""
         position, orientation, joints = task.targets()
@@ -97,7 +108,7 @@ class TaskTable:
                 np.array([task.holds[1]], dtype=np.int64), position[None], orientation[None], qpos, joints,
                 np.zeros(1, dtype=np.int64), np.array([qpos.size], dtype=np.int64))
 
-    def arguments(self) -> tuple:
+    def arguments(self) -> TableArguments:
         """`task_rows`' table arguments, in its order."""
         return (self.kinds, self.sites, self.rows, self.has_position, self.has_orientation, self.position_targets,
                 self.inverse_orientations, self.joint_qpos, self.joint_targets, self.joint_start, self.joint_count)
@@ -207,7 +218,8 @@ def jac_subtree_com(jacp, body, body_weldid, body_dofnum, body_dofadr, body_root
             break
         m = body_mass[b]
         root = body_rootid[b]
-        o0, o1, o2 = xipos[b, 0] - subtree_com[root, 0], xipos[b, 1] - subtree_com[root, 1], xipos[b, 2] - subtree_com[root, 2]
+        o0, o1, o2 = (xipos[b, 0] - subtree_com[root, 0], xipos[b, 1] - subtree_com[root, 1],
+                      xipos[b, 2] - subtree_com[root, 2])
         welded = body_weldid[b]
         if body_dofnum[welded] == 0:
             continue

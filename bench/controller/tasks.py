@@ -33,12 +33,23 @@ Units: metres and radians, world frame (X forward, Y left, Z up).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import mink
 import mujoco
 import numpy as np
 
-from bench.controller.rows import COM, FRAME, POSITION, POSTURE, PYTHON, Kinematics, TaskTable, task_rows
+from bench.controller.rows import (
+    COM,
+    FRAME,
+    POSITION,
+    POSTURE,
+    PYTHON,
+    KinematicArrays,
+    Kinematics,
+    TaskTable,
+    task_rows,
+)
 from bench.errors import BenchError
 
 _AXES = {"x": 0, "y": 1, "z": 2}
@@ -67,6 +78,13 @@ class RowTask(mink.Task):
     kind: int = PYTHON
     holds: tuple[int, int] = (0, 0)
     site_id: int = 0
+    frame: str  # the site role of a task about a frame (`_bind_site`); set by such subclasses
+
+    if TYPE_CHECKING:  # the life cycle (module docstring) every concrete task implements
+
+        def bind(self, model: mujoco.MjModel, sites: Mapping[str, str]) -> None: ...
+
+        def reset(self, configuration: mink.Configuration) -> None: ...
 
     def __init__(self, name: str, cost: np.ndarray, gain: float):
         self.name = name
@@ -77,7 +95,7 @@ class RowTask(mink.Task):
         self.row_map = np.asarray(row_map, dtype=np.int64)
         self._src_jac = np.zeros((n_source, model.nv))
         self._src_err = np.zeros(n_source)
-        self._alone: tuple | None = None  # this task's own table, for mink's interface
+        self._alone: tuple[mujoco.MjData, KinematicArrays] | None = None  # this task's own table, for mink's interface
 
     @property
     def n_source(self) -> int:
@@ -141,6 +159,8 @@ class PythonTask(RowTask):
 
 class _Tracking:
     """Mixin: world-axis components, each held at its initial value or following a reference."""
+
+    name: str  # the task's (RowTask)
 
     def _setup_tracking(self, axes: Sequence[str], follow: Mapping[str, str] | None) -> None:
         self.axes = _axes(axes, f"task {self.name}.axes")

@@ -48,6 +48,7 @@ import argparse
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
@@ -78,7 +79,7 @@ _MIDLINE_POINTS = {"Pelvis": "hip", "Neck": "neck", "Head": "head"}
 
 def load_config(path: str | Path = CONFIG_PATH) -> DictConfig:
     """The generator's parameters (see generator.yaml for units and sources)."""
-    return OmegaConf.load(path)
+    return cast(DictConfig, OmegaConf.load(path))  # a mapping at the top: a DictConfig
 
 
 # ----------------------------------------------------------------------------- human model
@@ -403,6 +404,7 @@ def bottom_posture(cfg: DictConfig, body: Body, plan: LiftPlan, wrist: np.ndarra
             return balanced(v, rad(plan.trunk_flexion_deg)), rad(plan.trunk_flexion_deg)
         # stoop: v is the trunk flexion; the hip on the circle the bent leg reaches, balanced
         t, s = body.length["thigh"], body.length["shank"]
+        assert plan.knee_flexion_deg is not None  # a stoop: make_plans set exactly one of the two
         knee = rad(plan.knee_flexion_deg)
         leg = np.sqrt(t**2 + s**2 + 2 * t * s * np.cos(knee))
         ankle_z = body.length["ankle_height"]
@@ -491,11 +493,13 @@ def simulate(cfg: DictConfig, body: Body, plan: LiftPlan, wrist: np.ndarray, pat
         else:  # stand up with the box, stand: arms grasp -> carry
             s = 1.0 - float(minimum_jerk((t - t_up) / plan.ascend))
             start = carry
-        arms = tuple(a + (g - a) * s for a, g in zip(start, grasp, strict=True))
+        arms = cast(tuple[float, float], tuple(a + (g - a) * s for a, g in zip(start, grasp, strict=True)))
         hip_z = stand_z - drop * s
-        x = balanced_hip_x(
-            cfg, body, hip_z, trunk_max * s, protraction * s, com_target(s), lambda _, arms=arms: arms
-        )
+
+        def fixed_arms(_: np.ndarray, arms: tuple[float, float] = arms) -> tuple[float, float]:
+            return arms  # the same at every hip position
+
+        x = balanced_hip_x(cfg, body, hip_z, trunk_max * s, protraction * s, com_target(s), fixed_arms)
         hip = np.array([x, hip_z])
         points = sagittal_points(body, hip, trunk_max * s, *arms, protraction * s)
         positions[k] = _segment_positions(body, points)

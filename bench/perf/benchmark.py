@@ -44,6 +44,7 @@ import resource
 import statistics
 import time
 from pathlib import Path
+from typing import Any
 
 import mink
 import mujoco
@@ -54,7 +55,7 @@ from joblib import Parallel, delayed
 from bench.config import load_config
 from bench.controller.cascade import Cascade
 from bench.controller.daqp_hierarchy import DaqpHierarchy
-from bench.controller.hierarchy import Levels, QPError, Rows
+from bench.controller.hierarchy import Hierarchy, Levels, QPError, Rows
 from bench.perf import peers
 from bench.perf.profile import StageTimer, StepTimer
 from bench.pipeline import build
@@ -116,11 +117,12 @@ def solver_table(problem, states: list) -> dict:
     the machine's load hits them all alike instead of whichever ran last."""
     nv = problem.rollout.controller.model.nv
     damping = problem.rollout.controller.damping
-    solvers = {name: Cascade(nv, instantiate(load_config([f"solver={name}"]).solver), regularization=damping)
-               for name in SOLVERS}
+    solvers: dict[str, Hierarchy] = {
+        name: Cascade(nv, instantiate(load_config([f"solver={name}"]).solver), regularization=damping)
+        for name in SOLVERS}
     solvers["daqp_hierarchy"] = DaqpHierarchy(nv, regularization=damping)
-    times = {name: [] for name in solvers}
-    sols = {name: [] for name in solvers}
+    times: dict[str, list[float]] = {name: [] for name in solvers}
+    sols: dict[str, list[np.ndarray]] = {name: [] for name in solvers}
     failures = dict.fromkeys(solvers, 0)
     for _, levels, rows, _ in states:
         for name, solver in solvers.items():
@@ -163,8 +165,10 @@ def peer_row(problem, states: list) -> dict:
     """mink.solve_ik on the same tasks as one weighted QP, against our tasks + cascade."""
     ctl = problem.rollout.controller
     refs = problem.references(problem.x0)
-    mink_limits = [mink.ConfigurationLimit(ctl.model, gain=ctl.limit_gain, min_distance_from_limits=ctl.position_margin),
-                   mink.VelocityLimit(ctl.model, dict(zip(problem.robot.joints, ctl.joint_speeds(problem.robot.joints), strict=True)))]
+    mink_limits = [mink.ConfigurationLimit(ctl.model, gain=ctl.limit_gain,
+                                           min_distance_from_limits=ctl.position_margin),
+                   mink.VelocityLimit(ctl.model, dict(zip(problem.robot.joints, ctl.joint_speeds(problem.robot.joints),
+                                                          strict=True)))]
     ours, peer = [], []
     for q, _, _, k in states:
         ctl.configuration.update(q)
@@ -208,6 +212,7 @@ def _worker(overrides: list[str], n: int, spread: float) -> tuple[int, float, fl
     for _ in range(n):  # points around the start, as an optimizer visits them
         x = np.clip(problem.x0 + spread * span * rng.standard_normal(problem.dim), problem.lower, problem.upper)
         record = problem.simulate(x).record
+        assert record.n_simulated is not None  # Rollout.run always sets it
         simulated += record.n_simulated
         total += len(record.ctrl)
     return n, time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, simulated, total
@@ -242,7 +247,8 @@ def grid_rollouts(n_feasible: int) -> dict[str, int]:
 def main(argv: list[str]) -> int:
     if any(a.partition("=")[0] == "scaling" and a.partition("=")[2] not in ("0", "false") for a in argv):
         return scaling(argv)  # python -m bench.perf scaling=1: the grid's backends instead (outputs/bench/scaling.json)
-    opts = {"repeats": 5, "init": "all", "samples": 60, "grid_rollouts": 8, "feasible_starts": 12, "peer_steps": 500}
+    opts: dict[str, Any] = {"repeats": 5, "init": "all", "samples": 60, "grid_rollouts": 8, "feasible_starts": 12,
+                            "peer_steps": 500}
     overrides = []
     for arg in argv:
         key, _, value = arg.partition("=")
@@ -261,6 +267,7 @@ def main(argv: list[str]) -> int:
         floors.append(physics_floor(problem, outcome.record))
         stages.append(breakdown(problem))
     steps = outcome.record.n_simulated
+    assert steps is not None  # Rollout.run always sets it
     wall, floor = statistics.median(walls), statistics.median(floors)
     stage = {k: statistics.median(s.get(k, 0.0) for s in stages) for k in ("physics", "tasks", "kinematics", "qp")}
     parts = {"physics": stage["physics"], "kinematics_and_jacobians": stage["tasks"] + stage["kinematics"],
@@ -311,8 +318,10 @@ def main(argv: list[str]) -> int:
           f"per control step (medians of {opts['repeats']}, load {perf['load_average'][0]:.1f})")
     print("breakdown per roll-out: " + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in parts.items()))
     print("solvers (us per control step, max |dq - daqp|): "
-          + ", ".join(f"{k} {v['us_per_step']:.0f} ({float('nan') if v['max_deviation'] is None else v['max_deviation']:.1e}, {v['failures']} failed)"
-                       for k, v in perf["solvers"].items()))
+          + ", ".join(f"{k} {v['us_per_step']:.0f} "
+                      f"({float('nan') if v['max_deviation'] is None else v['max_deviation']:.1e}, "
+                      f"{v['failures']} failed)"
+                      for k, v in perf["solvers"].items()))
     print("one roll-out per solver (F, levels re-solved by the fallback, or where it failed): "
           + ", ".join(f"{k} {v['F']:.2f} ({v['qp_fallbacks']} fell back)"
                       + (f" (failed: {v['failure']})" if v["failure"] else "")
@@ -353,7 +362,6 @@ def scaling(argv: list[str]) -> int:
     build, files, commit), i.e. what dispatching a run to a worker process costs. Writes
     outputs/bench/scaling.json."""
     import tempfile
-    from typing import Any
 
     from bench.table2.backends import make_backend
     from bench.table2.grid import plan
@@ -406,8 +414,8 @@ def scaling(argv: list[str]) -> int:
         one = next((o for o in rows if o["backend"] == r["backend"] and o["workers"] == 1 and "skipped" not in o), None)
         if "skipped" not in r and one is not None and r["workers"] > 1:
             r["speedup_vs_1"] = r["rollouts_per_s"] / one["rollouts_per_s"]
-    result: dict[str, Any] = {"grid": base, "machine": platform.platform(), "cpus": os.cpu_count(), "load_average": os.getloadavg(),
-              "configurations": rows}
+    result: dict[str, Any] = {"grid": base, "machine": platform.platform(), "cpus": os.cpu_count(),
+                              "load_average": os.getloadavg(), "configurations": rows}
     out = Path("outputs/bench")
     out.mkdir(parents=True, exist_ok=True)
     (out / "scaling.json").write_text(json.dumps(result, indent=2) + "\n")

@@ -40,7 +40,8 @@ PEERS_JSON = Path("outputs/bench/peers.json")
 
 
 def _summary(times: list[float], ours_q: np.ndarray, q: np.ndarray, stack: str) -> dict[str, Any]:
-    return {"us_per_step_median": statistics.median(times) * 1e6, "us_per_step_p90": float(np.percentile(times, 90)) * 1e6,
+    return {"us_per_step_median": statistics.median(times) * 1e6,
+            "us_per_step_p90": float(np.percentile(times, 90)) * 1e6,
             "stack": stack, "max_joint_difference_rad": float(np.abs(q - ours_q).max()), "steps": len(times)}
 
 
@@ -49,12 +50,13 @@ def ours(problem, steps: int) -> tuple[dict[str, Any], np.ndarray]:
     ctl = problem.rollout.controller
     refs = problem.references(problem.x0)
     ctl.reset(problem.robot.qpos0)
-    times, q = [], []
+    times: list[float] = []
+    steps_q: list[np.ndarray] = []
     for k in range(1, steps + 1):
         t0 = time.perf_counter()
-        q.append(ctl.step(refs, k))
+        steps_q.append(ctl.step(refs, k))
         times.append(time.perf_counter() - t0)
-    q = np.array(q)
+    q = np.array(steps_q)
     return _summary(times, q, q, "strict: (l_foot + r_foot + head + waist) / (l_hand + r_hand + com) / posture; "
                     "joint ranges less margins, 3 rad/s, wrists held; damped cascade, DAQP"), q
 
@@ -74,7 +76,8 @@ def mink_peer(problem, steps: int, ours_q: np.ndarray) -> dict[str, Any]:
             task.cost = task.cost * weight
             tasks.append(task)
     limits = [mink.ConfigurationLimit(ctl.model, gain=ctl.limit_gain, min_distance_from_limits=ctl.position_margin),
-              mink.VelocityLimit(ctl.model, dict(zip(problem.robot.joints, ctl.joint_speeds(problem.robot.joints), strict=True)))]
+              mink.VelocityLimit(ctl.model, dict(zip(problem.robot.joints, ctl.joint_speeds(problem.robot.joints),
+                                                     strict=True)))]
     configuration = ctl.configuration
     times, q = [], []
     try:
@@ -130,7 +133,8 @@ def placo_peer(problem, steps: int, ours_q: np.ndarray, sparse: bool) -> dict[st
     if sparse:
         solver.problem.sparse_elimination = True
     for side in ("l", "r"):
-        solver.add_frame_task(f"{side}_sole", robot.get_T_world_frame(f"{side}_sole")).configure(f"{side}_foot", "hard", 1.0, 1.0)
+        solver.add_frame_task(f"{side}_sole", robot.get_T_world_frame(f"{side}_sole")).configure(
+            f"{side}_foot", "hard", 1.0, 1.0)
     neck = {n: robot.get_joint(n) for n in ("neck_pitch", "neck_roll", "neck_yaw")}
     head = solver.add_joints_task()
     head.set_joints(neck)
@@ -142,7 +146,8 @@ def placo_peer(problem, steps: int, ours_q: np.ndarray, sparse: bool) -> dict[st
     waist.configure("waist_height", "hard", 1.0)
     hands = {}
     for side in ("l", "r"):
-        hands[side] = solver.add_position_task(f"{side}_hand_dh_frame", robot.get_T_world_frame(f"{side}_hand_dh_frame")[:3, 3].copy())
+        hands[side] = solver.add_position_task(
+            f"{side}_hand_dh_frame", robot.get_T_world_frame(f"{side}_hand_dh_frame")[:3, 3].copy())
         hands[side].configure(f"{side}_hand", "soft", 1.0)
     com = solver.add_com_task(robot.com_world().copy())
     com.mask.set_axises("xy")
@@ -176,7 +181,7 @@ def placo_peer(problem, steps: int, ours_q: np.ndarray, sparse: bool) -> dict[st
 def main(argv: list[str]) -> int:
     if asks_for_help(argv, __doc__):
         return 0
-    opts = {"init": "all", "steps": 500}
+    opts: dict[str, Any] = {"init": "all", "steps": 500}
     for arg in argv:
         key, _, value = arg.partition("=")
         if key not in opts:

@@ -39,7 +39,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import mujoco
 import numpy as np
@@ -132,13 +132,28 @@ def _origin(element: ET.Element | None) -> np.ndarray:
     return out
 
 
+def _find(element: ET.Element, path: str) -> ET.Element:
+    """`element.find(path)`, for an element the robot's URDF has (every iCub model does)."""
+    found = element.find(path)
+    assert found is not None, f"<{element.tag}> has no <{path}>"
+    return found
+
+
+def _get(element: ET.Element, key: str) -> str:
+    """`element.get(key)`, for an attribute the robot's URDF has (every iCub model does)."""
+    value = element.get(key)
+    assert value is not None, f"<{element.tag}> has no {key}"
+    return value
+
+
 def _dae_vertices(path: Path) -> np.ndarray:
     """All vertex positions (n, 3) of a COLLADA mesh, in the mesh's own frame (metres)."""
     root = ET.parse(path).getroot()
     arrays = [a for a in root.iter(f"{_COLLADA}float_array") if "position" in (a.get("id") or "").lower()]
     if not arrays:
         raise BenchError(f"{path}: no vertex positions in this COLLADA mesh")
-    return np.concatenate([np.array(a.text.split(), dtype=float).reshape(-1, 3) for a in arrays])
+    # a float_array holds its numbers as text
+    return np.concatenate([np.array(cast(str, a.text).split(), dtype=float).reshape(-1, 3) for a in arrays])
 
 
 def _sole_box(urdf: ET.Element, urdf_path: Path, sole: str, thickness: float) -> tuple[np.ndarray, np.ndarray]:
@@ -147,14 +162,14 @@ def _sole_box(urdf: ET.Element, urdf_path: Path, sole: str, thickness: float) ->
     The sole frame is a fixed child of the foot link; the box spans the mesh's bounding
     rectangle in the sole's x-y plane and is `thickness` thick, its bottom face on the sole plane.
     """
-    joints = {j.find("child").get("link"): j for j in urdf.findall("joint")}
+    joints = {_find(j, "child").get("link"): j for j in urdf.findall("joint")}
     joint = joints[sole]
-    foot = joint.find("parent").get("link")
+    foot = _find(joint, "parent").get("link")
     T_foot_sole = _origin(joint.find("origin"))
     link = next(lk for lk in urdf.findall("link") if lk.get("name") == foot)
-    collision = link.find("collision")
-    mesh = collision.find("geometry/mesh")
-    filename = mesh.get("filename").replace("package://", "")
+    collision = _find(link, "collision")
+    mesh = _find(collision, "geometry/mesh")
+    filename = _get(mesh, "filename").replace("package://", "")
     share = urdf_path.parents[2]  # .../share/iCub/robots/<name>/model.urdf -> .../share
     mesh_path = share / filename
     if not mesh_path.is_file():
@@ -177,15 +192,15 @@ def _sanitize_inertias(
     """Repair the URDF's inertial elements in place; return one line per change."""
     changes: list[str] = []
     for link in urdf.findall("link"):
-        name = link.get("name")
+        name = _get(link, "name")
         inertial = link.find("inertial")
         if inertial is None:
             continue
-        inertia = inertial.find("inertia")
+        inertia = _find(inertial, "inertia")
         for key, value in (overrides.get(name) or {}).items():
             changes.append(f"{name}: inertia {key} {inertia.get(key)} -> {value} (override)")
             inertia.set(key, repr(float(value)))
-        mass = float(inertial.find("mass").get("value"))
+        mass = float(_get(_find(inertial, "mass"), "value"))
         eig = np.linalg.eigvalsh(_inertia_matrix(inertia))
         if mass > 0 and eig.min() <= 0:
             radius = (3 * mass / (4 * math.pi * density)) ** (1 / 3)
@@ -272,10 +287,10 @@ def build_robot(
     changes = _sanitize_inertias(
         tree, float(sanitize.get("density_kg_m3", 1000.0)), sanitize.get("inertia_overrides") or {}
     )
-    for link in tree.findall("link"):
+    for urdf_link in tree.findall("link"):
         for tag in ("visual", "collision"):
-            for element in link.findall(tag):
-                link.remove(element)
+            for element in urdf_link.findall(tag):
+                urdf_link.remove(element)
     changes.append("all visual and collision meshes removed; one box per sole is the only collision geometry")
     spec = mujoco.MjSpec.from_string(ET.tostring(tree, encoding="unicode"))
     spec.compiler.boundmass = float(sanitize.get("boundmass", 1e-3))
@@ -395,7 +410,8 @@ def _apply_joint_limits(spec: mujoco.MjSpec, which: str,
     changes = []
     for name, bounds in (hardware or {}).items():
         if len(bounds) != 2 or not bounds[0] < bounds[1]:
-            raise BenchError(f"robot.hardware_limits.{name}: expected [min, max] in degrees with min < max, got {list(bounds)}")
+            raise BenchError(f"robot.hardware_limits.{name}: expected [min, max] in degrees with min < max, "
+                             f"got {list(bounds)}")
         old = np.degrees(joints[name].range)
         joints[name].range = np.radians(np.asarray(bounds, dtype=float))
         if not np.allclose(old, bounds, atol=0.05):
@@ -453,7 +469,8 @@ def load_torque(model: mujoco.MjModel, qpos: np.ndarray, joints: Sequence[str], 
 
     def anchors(bodies: Sequence[int]) -> list[np.ndarray]:
         """The anchors of the hinges of `bodies`, in order."""
-        return [data.xanchor[j] for b in bodies for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b])
+        return [data.xanchor[j] for b in bodies
+                for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b])
                 if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
 
     def farthest(j: int, chain: list[np.ndarray], b: int) -> float:
@@ -502,7 +519,7 @@ def _effort_limit(urdf: ET.Element, joint: str) -> float:
     limit = element.find("limit")
     if limit is None or float(limit.get("effort", 0)) <= 0:
         raise BenchError(f"robot.urdf: joint '{joint}' has no positive effort limit")
-    return float(limit.get("effort"))
+    return float(_get(limit, "effort"))  # there: checked above
 
 
 def _standing_configuration(

@@ -54,7 +54,9 @@ def runs_frame(rows: Iterable[dict], perturbations: Mapping[str, int] | None = N
     df["perturbation"] = [int(g) if g is not None and not (isinstance(g, float) and math.isnan(g))
                           else int(pert.get(str(k), PLAIN)) for g, k in zip(given, df["key"], strict=True)]
     for col in BOOL_COLUMNS:
-        df[col] = df[col].map(lambda v: bool(v) if v is not None and not (isinstance(v, float) and math.isnan(v)) else False)
+        df[col] = df[col].map(
+            lambda v: bool(v) if v is not None and not (isinstance(v, float) and math.isnan(v)) else False
+        )
     for col in ("F_initial", "F_best", "improvement", "wall_s"):
         df[col] = pd.to_numeric(df[col], errors="coerce").astype(float)
     for col in ("seed", "budget", "n_evaluations"):
@@ -88,7 +90,9 @@ def _stats(values: pd.Series, quantiles: Sequence[float]) -> tuple[float, float,
     return (float(med), float(q1), float(q3))
 
 
-def table2_frame(df: pd.DataFrame, inits: Sequence[str], optimizers: Sequence[str], quantiles: Sequence[float]) -> pd.DataFrame:
+def table2_frame(
+    df: pd.DataFrame, inits: Sequence[str], optimizers: Sequence[str], quantiles: Sequence[float]
+) -> pd.DataFrame:
     """Table II as numbers: one row per initial set (see the module doc for the columns)."""
     records = []
     for init in inits:
@@ -156,7 +160,8 @@ def _cell_i(row: pd.Series, opt: str, decimals: int) -> str:
         return ""
     text = f"{_num(row[f'{opt}_I'], decimals)} %"
     if n > 1:
-        text = f"{_num(row[f'{opt}_I'], decimals)} ({_num(row[f'{opt}_I_q1'], decimals)} – {_num(row[f'{opt}_I_q3'], decimals)}) %"
+        text = (f"{_num(row[f'{opt}_I'], decimals)} "
+                f"({_num(row[f'{opt}_I_q1'], decimals)} – {_num(row[f'{opt}_I_q3'], decimals)}) %")
     return text
 
 

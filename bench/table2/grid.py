@@ -135,7 +135,8 @@ def plan(grid_cfg: DictConfig, run_overrides: Sequence[str], code_version: str) 
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
             for optimizer in optimizers:
                 for i, init in enumerate(inits):
-                    base = compose(config_name=RUN_CONFIG, overrides=[f"init={init}", f"optimizer={optimizer}", *run_overrides])
+                    base = compose(config_name=RUN_CONFIG,
+                                   overrides=[f"init={init}", f"optimizer={optimizer}", *run_overrides])
                     budget = _budget(grid, optimizer, base)
                     for seed in seeds_of(grid, optimizer):
                         starts = perturbations_of(grid, optimizer)

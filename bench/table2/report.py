@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable, Sequence
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pandas as pd
@@ -72,7 +72,7 @@ def side_by_side(table: pd.DataFrame, paper: DictConfig, optimizers: Sequence[st
         n = str(names.get(opt, opt))
         cols += [f"{n} F* ours", "paper", f"{n} I ours", "paper"]
     lines = ["| " + " | ".join(cols) + " |", "|" + "|".join(["---"] + ["---:"] * (len(cols) - 1)) + "|"]
-    rows = OmegaConf.to_container(paper.rows)
+    rows = cast(dict[str, Any], OmegaConf.to_container(paper.rows))
     for _, row in table.iterrows():
         p = rows.get(row["init"], {})
         start = (_fmt(row["F_initial"]) if row["feasible_initial"] else SLASH) if row["start_known"] else FAILED
@@ -95,7 +95,7 @@ def _feasible_sets(table: pd.DataFrame) -> tuple[list[str], list[str]]:
 
 
 def claim_feasibility(table: pd.DataFrame, paper: DictConfig, store: RunStore, df: pd.DataFrame) -> list[str]:
-    rows = OmegaConf.to_container(paper.rows)
+    rows = cast(dict[str, Any], OmegaConf.to_container(paper.rows))
     ours_ok, ours_bad = _feasible_sets(table)
     paper_ok = [i for i in table["init"] if i in rows and rows[i]["F_initial"] is not None]
     paper_bad = [i for i in table["init"] if i in rows and rows[i]["F_initial"] is None]
@@ -103,9 +103,11 @@ def claim_feasibility(table: pd.DataFrame, paper: DictConfig, store: RunStore, d
     agree = [i for i in table["init"] if i in rows and i in known and (i in ours_ok) == (i in paper_ok)]
     differ = [i for i in table["init"] if i in rows and i in known and i not in agree]
     out = ["### 1. Feasibility of the starts", "",
-           f"- Paper (the sets of this grid): feasible {', '.join(paper_ok) or 'none'}; infeasible {', '.join(paper_bad) or 'none'}.",
+           f"- Paper (the sets of this grid): feasible {', '.join(paper_ok) or 'none'}; "
+           f"infeasible {', '.join(paper_bad) or 'none'}.",
            f"- Ours: feasible {', '.join(ours_ok) or 'none'}; infeasible {', '.join(ours_bad) or 'none'}.",
-           f"- Agreement on {len(agree)} of {len(agree) + len(differ)} sets" + (f"; different: {', '.join(differ)}." if differ else ".")]
+           f"- Agreement on {len(agree)} of {len(agree) + len(differ)} sets"
+           + (f"; different: {', '.join(differ)}." if differ else ".")]
     margins = _start_margins(df, store)
     if not margins.empty:
         out += ["", "Margins of each start (g ≤ 0 holds; from the runs' result.json):", "",
@@ -114,10 +116,10 @@ def claim_feasibility(table: pd.DataFrame, paper: DictConfig, store: RunStore, d
         out.append("- Likely cause: in our simulation the bent-back (stoop) references still bring both palms into "
                    "the grasp region (x > 0.15 m, z < 0.30 m), lift them back above 0.40 m and keep the robot "
                    "standing: the torso is free to pitch under the waist task (root orientation and height), so the "
-                   "hands reach low enough at every waist depth, as the design's prototypes found (docs/findings.md). The paper's s-sets "
-                   "failed Eqs. 15–17 on its robot and controller; we did not bend the task until they do. The "
-                   "infeasible-start machinery (AGS/COBYLA climbing out, CCMA-ES \"//\") is tested on starts that "
-                   "really are infeasible (tests/optimizers).")
+                   "hands reach low enough at every waist depth, as the design's prototypes found (docs/findings.md). "
+                   "The paper's s-sets failed Eqs. 15–17 on its robot and controller; we did not bend the task until "
+                   "they do. The infeasible-start machinery (AGS/COBYLA climbing out, CCMA-ES \"//\") is tested on "
+                   "starts that really are infeasible (tests/optimizers).")
     if any(i in ours_bad for i in differ):
         out.append("- Sets infeasible here but feasible in the paper: see their margins above (which constraint "
                    "fails and by how much).")
@@ -154,7 +156,7 @@ def _range(values: Sequence[float]) -> str:
 
 
 def _paper_i(paper: DictConfig, opt: str, sets: Sequence[str], stat: int = 0) -> list[float]:
-    rows = OmegaConf.to_container(paper.rows)
+    rows = cast(dict[str, Any], OmegaConf.to_container(paper.rows))
     out = []
     for s in sets:
         e = rows.get(s, {}).get(opt)
@@ -173,7 +175,7 @@ def claim_improvement(table: pd.DataFrame, paper: DictConfig, opt: str, name: st
     title = f"### {name} on feasible starts"
     if col not in table:
         return [title, "", f"- Not in this grid (grid.optimizers has no {opt}).", ""]
-    rows = OmegaConf.to_container(paper.rows)
+    rows = cast(dict[str, Any], OmegaConf.to_container(paper.rows))
     ours_ok, _ = _feasible_sets(table)
     sub = table[table["init"].isin(ours_ok) & (table[f"{opt}_runs"] > 0)]
     in_paper = [i for i in sub["init"] if i in rows and rows[i]["F_initial"] is not None]
@@ -198,7 +200,8 @@ def claim_improvement(table: pd.DataFrame, paper: DictConfig, opt: str, name: st
         mean_ours, mean_paper = float(np.mean(ours)), float(np.mean(p))
         close = abs(mean_ours - mean_paper) <= CLOSE_FRACTION * mean_paper
         verdict = "close to" if close else ("below" if mean_ours < mean_paper else "above")
-        out.append(f"- Mean over the common sets: ours {mean_ours:.1f} %, paper {mean_paper:.1f} % ({verdict} the paper).")
+        out.append(f"- Mean over the common sets: ours {mean_ours:.1f} %, paper {mean_paper:.1f} % "
+                   f"({verdict} the paper).")
     return out + [""]
 
 
@@ -222,7 +225,8 @@ def claim_ccmaes_vs_cobyla(table: pd.DataFrame, df: pd.DataFrame) -> list[str]:
             + (f" ({', '.join(better)})" if better else "") + ".",
             f"- Ours: the median CCMA-ES run beats COBYLA on {len(median_better)} of {len(sub)} feasible sets"
             + (f" ({', '.join(median_better)})" if median_better else "")
-            + f"; mean I over them: CCMA-ES median {sub['ccmaes_I'].mean():.1f} %, COBYLA {sub['cobyla_I'].mean():.1f} %."
+            + f"; mean I over them: CCMA-ES median {sub['ccmaes_I'].mean():.1f} %, "
+            f"COBYLA {sub['cobyla_I'].mean():.1f} %."
             if len(sub) else "- Ours: no feasible set has both a CCMA-ES median and a COBYLA result.", ""]
 
 
@@ -232,7 +236,7 @@ def claim_ags(table: pd.DataFrame, paper: DictConfig) -> list[str]:
     ours_ok, ours_bad = _feasible_sets(table)
     sub = table[table["init"].isin(ours_ok)]
     improved = [r["init"] for _, r in sub.iterrows() if not math.isnan(r["ags_I"]) and r["ags_I"] > 0]
-    rows = OmegaConf.to_container(paper.rows)
+    rows = cast(dict[str, Any], OmegaConf.to_container(paper.rows))
     p_ok = [i for i in rows if rows[i]["F_initial"] is not None]
     p_improved = [i for i in p_ok if (rows[i]["ags"]["I"] or 0) > 0]
     out = ["### AGS", "",
@@ -301,7 +305,8 @@ def claim_infeasible(table: pd.DataFrame, df: pd.DataFrame, paper: DictConfig, s
         sub = table[table["init"].isin(ours_bad)]
         both = sub.dropna(subset=["ags_F", "cobyla_F"])
         worse = int((both["cobyla_F"] > both["ags_F"]).sum())
-        out.append(f"- COBYLA's F* is worse than AGS's on {worse} of {len(both)} sets where both found a feasible point.")
+        out.append(f"- COBYLA's F* is worse than AGS's on {worse} of {len(both)} sets "
+                   "where both found a feasible point.")
     return out + [""]
 
 
@@ -327,7 +332,8 @@ def claim_convergence(df: pd.DataFrame, store: RunStore, init: str) -> list[str]
                 late.append(PERCENT * (at_cut - last) / gain)
         n = int((runs["optimizer"] == opt).sum())
         if counts:
-            parts.append(f"{opt} {int(np.median(counts))}" + (f" ({len(counts)} of {n} runs improved)" if n > 1 else ""))
+            parts.append(f"{opt} {int(np.median(counts))}"
+                         + (f" ({len(counts)} of {n} runs improved)" if n > 1 else ""))
             lates.append(f"{opt} {np.median(late):.1f} %")
         else:
             parts.append(f"{opt} never improved on its start")
@@ -353,7 +359,7 @@ def claim_torques(df: pd.DataFrame, store: RunStore, fig_cfg: DictConfig) -> lis
         keys = runs[(runs["optimizer"] == opt) & runs["feasible_best"]]["key"].tolist()
         if not keys:
             continue
-        ratios = {j: [] for j in joints}
+        ratios: dict[str, list[float]] = {j: [] for j in joints}
         for key in keys:
             best = pd.read_csv(store.run_dir(key) / "trajectory_best.csv.gz")
             for j in joints:
@@ -393,7 +399,8 @@ def claim_profile(df: pd.DataFrame, store: RunStore, paper: DictConfig) -> list[
     if len(ags) and float(ags["feasible %"].iloc[0]) < LOW_FEASIBLE_PCT:
         box = ", ".join(f"{name} weights in [{lo:g}, {hi:g}] m"
                         for name, (lo, hi) in _run_config(df, store, "ags").task.bounds.items())
-        out.append(f"- AGS: only {float(ags['feasible %'].iloc[0]):.1f} % of its trial points were feasible. It ignores "
+        out.append(f"- AGS: only {float(ags['feasible %'].iloc[0]):.1f} % of its trial points were feasible. "
+                   "It ignores "
                    f"x0 and searches the whole box of Eq. 14 ({box}), where almost every point makes the robot fall "
                    "or miss the box: a likely cause of its I ≈ 0 (the paper, too, found AGS barely improving).")
     cc = prof[prof["optimizer"] == "ccmaes"]
@@ -416,7 +423,7 @@ def claim_profile(df: pd.DataFrame, store: RunStore, paper: DictConfig) -> list[
 def _run_config(df: pd.DataFrame, store: RunStore, opt: str) -> DictConfig:
     """The resolved config of one finished run of `opt` (there is one: its profile exists)."""
     keys = df[(df["optimizer"] == opt) & (df["status"] != FAILED)]["key"]
-    return OmegaConf.load(store.run_dir(keys.iloc[0]) / "config.yaml")
+    return cast(DictConfig, OmegaConf.load(store.run_dir(keys.iloc[0]) / "config.yaml"))
 
 
 def differences(settings_grid: DictConfig, df: pd.DataFrame, paper: DictConfig, table: pd.DataFrame) -> list[str]:
@@ -432,8 +439,8 @@ def differences(settings_grid: DictConfig, df: pd.DataFrame, paper: DictConfig, 
                    "look (QUICK), not the reproduction.")
     out.append("- **Absolute F**: our F (Eq. 13 on iCubNancy01's URDF effort limits, MuJoCo physics, 100 Hz control, "
                "the roll-out length of our embedded demonstrations, the joint-stop torque counted) is on a different "
-               "scale from the paper's (their iCub model, physics engine, OpenSoT controller and recordings), so compare feasibility "
-               "and I, not F values.")
+               "scale from the paper's (their iCub model, physics engine, OpenSoT controller and recordings), "
+               "so compare feasibility and I, not F values.")
     out.append("- **Demonstrations**: our nine lifts are generated from a human biomechanical model (Winter's tables), "
                "not the paper's Xsens recordings, so every initial set differs, and so do its ProMP and start.")
     out.append("- **Controller**: our stack S1 is a QP cascade on MuJoCo's Jacobians (mink tasks), with the waist's "
@@ -452,7 +459,8 @@ def _set_summary(df: pd.DataFrame) -> pd.DataFrame:
         cob = runs[runs["optimizer"] == "cobyla"]
         if len(cob):
             row["cobyla"] = (f"{100 * cob['improvement'].iloc[0]:.1f} %" if feasible
-                             else (f"F* {cob['F_best'].iloc[0]:.1f}" if cob["feasible_best"].iloc[0] else "none feasible"))
+                             else (f"F* {cob['F_best'].iloc[0]:.1f}" if cob["feasible_best"].iloc[0]
+                                   else "none feasible"))
         cma = runs[runs["optimizer"] == "ccmaes"]
         if len(cma):
             row["ccmaes"] = f"{100 * cma['improvement'].median():.1f} %" if feasible else SLASH * 2
@@ -511,7 +519,7 @@ def write_report(out: Path, df: pd.DataFrame, table: pd.DataFrame, store: RunSto
                  notes: Sequence[str], project: Path, comparison=None, warning: str | None = None) -> None:
     """report.md in `out`; `comparison` (`bench.table2.aggregate.Comparison`) adds its section
     after Table II, `warning` (`bench.table2.reference.version_warning`) a paragraph at the top."""
-    paper = OmegaConf.load(project / str(grid.report.paper))
+    paper = cast(DictConfig, OmegaConf.load(project / str(grid.report.paper)))
     optimizers = [str(o) for o in grid.grid.optimizers]
     names = grid.table.names
     failed = df[df["status"] == FAILED]
@@ -519,7 +527,8 @@ def write_report(out: Path, df: pd.DataFrame, table: pd.DataFrame, store: RunSto
     lines = [
         "# Table II of Gomes et al.: this run beside the paper", "",
         f"Generated {time.strftime('%Y-%m-%d %H:%M')}; {len(df)} runs ({len(failed)} failed), {n_roll} roll-outs, "
-        f"{df['wall_s'].sum() / 3600:.2f} CPU-hours of runs; code version {', '.join(sorted(set(_codes(df, store)))) or '?'}"
+        f"{df['wall_s'].sum() / 3600:.2f} CPU-hours of runs; "
+        f"code version {', '.join(sorted(set(_codes(df, store)))) or '?'}"
         f"{'; QUICK preset' if bool(grid.quick) else ''}.",
         f"Grid: sets {', '.join(map(str, grid.grid.inits))}; " + ", ".join(
             f"{o} K = {'/'.join(map(str, sorted(set(df[df['optimizer'] == o]['budget']))))} × "
@@ -618,7 +627,10 @@ def compute_sessions(out: Path) -> list[str]:
             begin = _parse_time(s["start"])
             stop = _parse_time(sessions[i + 1]["start"]) if i + 1 < len(sessions) else None
             mine = [t for t in finished if begin is not None and t >= begin and (stop is None or t < stop)]
-            until = f", last at {max(mine):%H:%M}; {(max(mine) - begin).total_seconds() / 3600:.2f} h" if mine else ""
+            until = ""
+            if mine:
+                assert begin is not None  # mine is empty without a start time
+                until = f", last at {max(mine):%H:%M}; {(max(mine) - begin).total_seconds() / 3600:.2f} h"
             lines.append(f"| {s['start']} | {s['cached']} | {s['todo']} | interrupted (killed): {len(mine)} runs "
                          f"in table2.log{until} | | | {s['code']} | {s['commit']} |")
         else:

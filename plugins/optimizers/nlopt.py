@@ -65,7 +65,9 @@ class NLopt:
         n, m = int(problem.dim), int(problem.n_constraints)
         if self.algorithm == "GN_AGS":
             if n > 10 or m > 10:
-                raise BenchError(f"optimizer.algorithm=GN_AGS: at most 10 variables and 10 constraints, got {n} and {m}")
+                raise BenchError(
+                    f"optimizer.algorithm=GN_AGS: at most 10 variables and 10 constraints, got {n} and {m}"
+                )
             if not (np.all(np.isfinite(lower)) and np.all(np.isfinite(upper))):
                 raise BenchError("optimizer.algorithm=GN_AGS: needs finite problem bounds")
         opt = nlopt.opt(_ALGORITHMS[self.algorithm], n)
@@ -78,7 +80,8 @@ class NLopt:
                 raise BenchError(f"optimizer.{name}: set by bench (use optimizer.budget and the problem's bounds)")
             if setter is None or name in ("min_objective", "max_objective", "param", "local_optimizer"):
                 raise BenchError(
-                    f"optimizer.{name}: not an NLopt setting (expected e.g. xtol_rel, ftol_rel, initial_step, stopval, maxtime)"
+                    f"optimizer.{name}: not an NLopt setting "
+                    "(expected e.g. xtol_rel, ftol_rel, initial_step, stopval, maxtime)"
                 )
             try:
                 setter(value)
@@ -144,7 +147,9 @@ class NLopt:
         except (nlopt.ForcedStop, nlopt.forced_stop):
             return "forced_stop"
         except nlopt.invalid_argument as e:
-            raise BenchError(f"optimizer.algorithm={self.algorithm}: NLopt rejected the problem ({e or 'invalid arguments'})") from None
+            raise BenchError(
+                f"optimizer.algorithm={self.algorithm}: NLopt rejected the problem ({e or 'invalid arguments'})"
+            ) from None
         except nlopt.runtime_error:
             return "nlopt_failure"
         # Anything else (bench's BudgetExhausted, a BenchError, a roll-out crash) propagates:

@@ -134,7 +134,8 @@ class PyCMA:
             return np.where(np.isnan(gv), 1e150, gv).tolist()  # NaN margin = violated
 
         with _no_stray_output_folder():
-            fitness = cma.ConstrainedFitnessAL(f, g, logging=False) if m else f
+            # cma is untyped: an augmented-Lagrangian fitness (with .update) or the plain f
+            fitness: Any = cma.ConstrainedFitnessAL(f, g, logging=False) if m else f
             es = cma.CMAEvolutionStrategy(x0.tolist(), self.sigma0, opts)
             try:
                 while not es.stop():
