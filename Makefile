@@ -33,8 +33,8 @@ lock: $(STAMP)
 	    $(VENV)/.lock-report.json $(wildcard requirements.lock)
 	@echo "make lock: wrote requirements.lock ($$(grep -c == requirements.lock) pins)"
 
-## make test: the test suite on the real stack (MuJoCo, iCub, QP solvers, NLopt)
-test: $(STAMP)
+## make test: make lint, then the test suite on the real stack (MuJoCo, iCub, QP solvers, NLopt)
+test: lint
 	$(PY) -m pytest -q
 
 ## make lint: ruff and mypy on bench/ and plugins/ (configured in pyproject.toml); both run, either fails it

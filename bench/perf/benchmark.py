@@ -56,6 +56,7 @@ from bench.config import load_config
 from bench.controller.cascade import Cascade
 from bench.controller.daqp_hierarchy import DaqpHierarchy
 from bench.controller.hierarchy import Hierarchy, Levels, QPError, Rows
+from bench.errors import asks_for_help
 from bench.perf import peers
 from bench.perf.profile import StageTimer, StepTimer
 from bench.pipeline import build
@@ -245,6 +246,9 @@ def grid_rollouts(n_feasible: int) -> dict[str, int]:
 
 
 def main(argv: list[str]) -> int:
+    """`python -m bench.perf [key=value ...]`; the exit status."""
+    if asks_for_help(argv, __doc__):
+        return 0
     if any(a.partition("=")[0] == "scaling" and a.partition("=")[2] not in ("0", "false") for a in argv):
         return scaling(argv)  # python -m bench.perf scaling=1: the grid's backends instead (outputs/bench/scaling.json)
     opts: dict[str, Any] = {"repeats": 5, "init": "all", "samples": 60, "grid_rollouts": 8, "feasible_starts": 12,

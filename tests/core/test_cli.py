@@ -141,7 +141,7 @@ def test_console_scripts_work_from_any_directory(script, needle, tmp_path):
 
 
 @pytest.mark.parametrize("module", ["bench.initial_sets", "bench.render.__main__", "bench.view",
-                                    "bench.table2.html", "bench.perf.peers"])
+                                    "bench.table2.html", "bench.perf.peers", "bench.perf.benchmark"])
 def test_every_other_command_answers_help_with_its_usage(module, capsys):
     """--help prints the command's docstring and exits 0, before reading any argument (these
     would otherwise start work, or call --help a bad key)."""
