@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -253,7 +253,6 @@ def make_figures(df: pd.DataFrame, store: RunStore, out: Path, inits: Sequence[s
     """Write Figs. 5–9 into `out`; the report lists those written and the notes."""
     style = _Style(optimizers, table_cfg.names)
     q = list(table_cfg.quantiles)
-    report = FigureReport()
     jobs = [
         ("fig5_convergence.png", lambda p: fig5_convergence(df, store, cfg, style, p, q)),
         ("fig6_infeasible_starts.png", lambda p: fig_starts(df, inits, optimizers, False, cfg, style, p)),
@@ -261,6 +260,12 @@ def make_figures(df: pd.DataFrame, store: RunStore, out: Path, inits: Sequence[s
         ("fig8_trajectories.png", lambda p: fig8_trajectories(df, store, cfg, optimizers, style, p, q)),
         ("fig9_torques.png", lambda p: fig9_torques(df, store, cfg, optimizers, style, p, q)),
     ]
+    return _draw_all(jobs, out)
+
+
+def _draw_all(jobs: Sequence[tuple[str, Callable[[Path], str | None]]], out: Path) -> FigureReport:
+    """Draw each (file name, draw(path) -> note or None) into `out`: what was written, and the notes."""
+    report = FigureReport()
     for name, draw in jobs:
         path = out / name
         path.unlink(missing_ok=True)  # never leave a figure of an earlier grid in place
@@ -365,15 +370,7 @@ def fig11_data_profile(hits: pd.DataFrame, names: DictConfig, path: Path, dpi: i
 
 def comparison_figures(comp, out: Path, cfg: DictConfig, table_cfg: DictConfig) -> FigureReport:
     """Figs. 10-11 of a `bench.table2.aggregate.Comparison` into `out`."""
-    report = FigureReport()
     dpi = int(cfg.dpi)
-    for name, draw in (("fig10_ecdf.png", lambda p: fig10_ecdf(comp.runs, table_cfg.names, p, dpi)),
-                       ("fig11_data_profile.png", lambda p: fig11_data_profile(comp.hits, table_cfg.names, p, dpi))):
-        path = out / name
-        path.unlink(missing_ok=True)
-        note = draw(path)
-        if note:
-            report.notes.append(note)
-        if path.is_file():
-            report.written.append(name)
-    return report
+    return _draw_all([("fig10_ecdf.png", lambda p: fig10_ecdf(comp.runs, table_cfg.names, p, dpi)),
+                      ("fig11_data_profile.png", lambda p: fig11_data_profile(comp.hits, table_cfg.names, p, dpi))],
+                     out)
