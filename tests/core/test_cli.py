@@ -13,7 +13,8 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def bench(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "bench", *args], cwd=cwd, capture_output=True, text=True, timeout=300)
+    # a generous timeout: in a fresh clone the first call also compiles the numba kernels
+    return subprocess.run([sys.executable, "-m", "bench", *args], cwd=cwd, capture_output=True, text=True, timeout=900)
 
 
 def test_optimizer_none_writes_the_contract(tmp_path):
@@ -130,12 +131,12 @@ def test_console_scripts_work_from_any_directory(script, needle, tmp_path):
     assert proc.stdout.startswith(needle)
     if script == "bench":  # a run: Hydra finds the configs from the package, not from the working directory
         proc = subprocess.run([str(path), "optimizer=none", "init=r1", "hydra.run.dir=run"], cwd=tmp_path,
-                              capture_output=True, text=True, timeout=300)
+                              capture_output=True, text=True, timeout=900)
         assert proc.returncode == 0, proc.stderr
         assert (tmp_path / "run" / "result.json").is_file()
     else:
         proc = subprocess.run([str(path), "dry_run=true", "grid.inits=[r1]", "grid.optimizers=[cobyla]", "out=out"],
-                              cwd=tmp_path, capture_output=True, text=True, timeout=300)
+                              cwd=tmp_path, capture_output=True, text=True, timeout=900)
         assert proc.returncode == 0, proc.stderr
         assert "1 runs" in proc.stdout
 
