@@ -70,7 +70,7 @@ class Reference:
     runs: pd.DataFrame
     environments: dict[str, dict] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
-    _parquet: pd.DataFrame | None = field(default=None, repr=False)  # history.parquet, read on first use
+    _parquet: dict[str, pd.DataFrame] | None = field(default=None, repr=False)  # history.parquet by run key
 
     def run_dir(self, key: str) -> Path:
         """A reference run's folder."""
@@ -91,13 +91,12 @@ class Reference:
         path = self.run_dir(key) / "history.csv"
         if path.is_file():
             return pd.read_csv(path)
-        if self._parquet is None:
+        if self._parquet is None:  # read once, split by run
             file = self.path / HISTORY_PARQUET
-            self._parquet = pd.read_parquet(file) if file.is_file() else pd.DataFrame(columns=["key"])
-        rows = self._parquet[self._parquet["key"] == key]
-        if not len(rows):
-            return None
-        return rows.drop(columns=[c for c in HISTORY_KEYS if c in rows]).reset_index(drop=True)
+            table = pd.read_parquet(file) if file.is_file() else pd.DataFrame(columns=list(HISTORY_KEYS))
+            columns = [c for c in table.columns if c not in HISTORY_KEYS]
+            self._parquet = {str(k): g[columns].reset_index(drop=True) for k, g in table.groupby("key", sort=False)}
+        return self._parquet.get(key)
 
     @property
     def code_versions(self) -> list[str]:
