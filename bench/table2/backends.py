@@ -37,6 +37,7 @@ a result) is an `Outcome` with an ``error``; the runner records it as the run's 
 
 from __future__ import annotations
 
+import importlib
 import json
 import logging
 import math
@@ -450,6 +451,14 @@ class LokyBackend(Backend):
             self.executor = None
 
 
+def _engine(backend: str, module: str, extra: str) -> Any:
+    """A backend's engine, imported; one line saying how to install it when it is missing."""
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise BenchError(f"parallel.backend={backend} needs {module}: pip install -e '.[{extra}]'") from None
+
+
 class DaskBackend(Backend):
     """``dask.distributed``: a ``LocalCluster(n_workers=n_jobs, threads_per_worker=1)``, or the
     scheduler at ``parallel.address``. A worker that dies surfaces as ``KilledWorker``; our
@@ -461,11 +470,8 @@ class DaskBackend(Backend):
 
     def __init__(self, parallel: DictConfig, out: Path) -> None:
         super().__init__(parallel, out)
-        try:
-            import dask
-            import distributed
-        except ImportError:
-            raise BenchError("parallel.backend=dask needs dask.distributed: pip install -e '.[dask]'") from None
+        dask = _engine("dask", "dask", "dask")
+        distributed = _engine("dask", "distributed", "dask")
         self.cluster: Any = None
         address = parallel.get("address")
         if address:
@@ -529,10 +535,7 @@ class SubmititBackend(Backend):
 
     def __init__(self, parallel: DictConfig, out: Path) -> None:
         super().__init__(parallel, out)
-        try:
-            import submitit
-        except ImportError:
-            raise BenchError("parallel.backend=submitit needs submitit: pip install -e '.[slurm]'") from None
+        submitit = _engine("submitit", "submitit", "slurm")
         slurm: Any = parallel.get("slurm") or OmegaConf.create({})
         self.cluster = str(parallel.get("cluster") or "slurm")
         folder = Path(str(slurm.get("folder") or (self.out / "submitit")))
@@ -609,10 +612,7 @@ class RayBackend(Backend):
 
     def __init__(self, parallel: DictConfig, out: Path) -> None:
         super().__init__(parallel, out)
-        try:
-            import ray
-        except ImportError:
-            raise BenchError("parallel.backend=ray needs ray: pip install -e '.[ray]'") from None
+        ray = _engine("ray", "ray", "ray")
         self.ray = ray
         address = parallel.get("address")
         self.started = not ray.is_initialized()
