@@ -18,6 +18,7 @@ from collections.abc import Sequence
 
 from omegaconf.errors import OmegaConfBaseException
 
+from bench import numerics
 from bench.errors import BenchError
 from bench.table2.settings import PROJECT_DIR, Settings, load_settings
 
@@ -49,7 +50,8 @@ def run(settings: Settings) -> dict:
     if bool(cfg.dry_run):
         return dry_run(specs, store)
     git, packages = git_state(PROJECT_DIR), package_versions(cfg.store.packages)
-    environment = {"code_version": code, "git": git, "python": sys.version.split()[0], "packages": packages}
+    environment = {"code_version": code, "git": git, "python": sys.version.split()[0], "packages": packages,
+                   "kernels": numerics.state()}
     rows = run_grid(specs, store, cfg.parallel, out, environment)
     df = runs_frame(rows, {s.key: s.perturbation for s in specs})
     inits = [str(i) for i in cfg.grid.inits]

@@ -17,7 +17,8 @@ files: the files are, under the project root,
    its defaults list names, i.e. every config but the other programs' own (the grid's
    ``conf/table2.yaml``, a renderer's);
 
-plus the versions of the installed packages in ``store.packages``. Post-processing modules
+plus the versions of the installed packages in ``store.packages`` and the CPU kernels' pins
+(`bench.numerics`). Post-processing modules
 (aggregate, figures, report, runner, the grid's ``__main__``, perf, render, initial_sets) drop
 out because no run imports them; a new module enters the version as soon as the run path
 imports it. The files are hashed in the order of their paths (relative to the root, configs as
@@ -36,6 +37,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+from bench import numerics
 from bench.config import find_conf_dir
 
 AUTO = "auto"
@@ -209,6 +211,8 @@ def code_version(root: Path, store: DictConfig) -> str:
         digest.update(hashlib.sha256(path.read_bytes()).digest())
     for name, version in sorted(package_versions(store.packages).items()):
         digest.update(f"{name}=={version}\n".encode())
+    for name, value in sorted(numerics.kernels().items()):
+        digest.update(f"{name}={value}\n".encode())  # the CPU kernels' pins round F too
     return digest.hexdigest()[:16]
 
 
