@@ -131,7 +131,7 @@ class Video:
     note: str = ""
 
 
-def _chosen(runs: pd.DataFrame) -> dict[str, pd.Series]:
+def chosen_runs(runs: pd.DataFrame) -> dict[str, pd.Series]:
     """The best and the median run by F* among the runs whose best is feasible (the upper
     median for an even count: with two runs, the other one)."""
     ok = runs[(runs["status"] != FAILED) & runs["feasible_best"]].sort_values(["F_best", "seed"], kind="stable")
@@ -158,7 +158,7 @@ def plan_videos(ctx: Context) -> tuple[dict[tuple[str, str], Video], dict[str, t
                                      + ("" if first["feasible_initial"] else " (infeasible)"), str(first["key"]))
         x0 = ctx.store.result(str(first["key"])).get("x_initial")
         for opt in ctx.optimizers:
-            chosen = _chosen(mine[mine["optimizer"] == opt])
+            chosen = chosen_runs(mine[mine["optimizer"] == opt])
             if not chosen:
                 for which in (BEST, MEDIAN):
                     cells[(init, f"{opt}:{which}")] = Video(None, f"{ctx.name(opt)} {which}",
