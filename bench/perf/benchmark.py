@@ -10,6 +10,9 @@
 - `breakdown_s`: seconds per roll-out in physics, kinematics and Jacobians (the tasks' rows and
   the limits' bounds, and the integration), QP, and bookkeeping (the rest), from a
   `bench.perf.profile.StageTimer` attached to another roll-out in the same rounds.
+- `cascade`: inside the cascade, one roll-out (`bench.perf.profile.CascadeProfile`): how each
+  control step's levels went (closed form or QP) and what each kind of step cost, QPs per step,
+  and a QP backend call's µs in the loop against the same QPs solved back to back.
 - `solvers`: each QP backend of the cascade, and DAQP's native hierarchy, on the hierarchy
   problems of `samples` control steps of the roll-out: median time per control step and
   largest deviation of dq from the cascade with daqp.
@@ -58,7 +61,7 @@ from bench.controller.daqp_hierarchy import DaqpHierarchy
 from bench.controller.hierarchy import Hierarchy, Levels, QPError, Rows
 from bench.errors import asks_for_help
 from bench.perf import peers
-from bench.perf.profile import StageTimer, StepTimer
+from bench.perf.profile import CascadeProfile, StageTimer, StepTimer
 from bench.pipeline import build
 
 SOLVERS = ("daqp", "daqp_qpsolvers", "quadprog", "proxqp", "clarabel", "osqp")
@@ -87,6 +90,37 @@ def breakdown(problem) -> dict[str, float]:
     finally:
         timer.detach()
     return dict(timer.seconds)
+
+
+def cascade_profile(problem) -> dict[str, Any] | None:
+    """Inside the cascade, one roll-out of the start (a `CascadeProfile` attached): per control
+    step, how its levels went and what each kind of step cost (µs, median), QPs per step, and
+    the QP backend's µs per QP in the roll-out's loop and the same QPs solved back to back (the
+    difference is what the loop's other work costs the QP: caches, branch predictors). None for
+    a controller without a cascade."""
+    cascade = getattr(problem.rollout.controller, "hierarchy", None)
+    if not isinstance(cascade, Cascade):
+        return None
+    prof = CascadeProfile().attach(cascade)
+    try:
+        problem.simulate(problem.x0)
+    finally:
+        prof.detach()
+    by_paths: dict[str, list[float]] = {}
+    for paths, us in prof.solves:
+        by_paths.setdefault(", ".join(paths), []).append(us)
+    steps = len(prof.solves)
+    in_loop = [us for _, us in prof.qps]
+    hot = prof.hot_qp_us()
+    return {
+        "steps": steps,
+        "qp_per_step": len(prof.qps) / steps if steps else 0.0,
+        "solve_us_median": statistics.median(us for _, us in prof.solves) if steps else None,
+        "by_paths": {k: {"steps": len(v), "solve_us_median": statistics.median(v)}
+                     for k, v in sorted(by_paths.items(), key=lambda kv: -len(kv[1]))},
+        "qp_backend_us_in_loop_median": statistics.median(in_loop) if in_loop else None,
+        "qp_backend_us_hot_median": statistics.median(hot) if hot else None,
+    }
 
 
 def sample_problems(problem, samples: int) -> list:
@@ -297,6 +331,7 @@ def main(argv: list[str]) -> int:
         "ratio": wall / floor,
         "overhead_us_per_control_step": (wall - floor) / steps * 1e6,
         "breakdown_s": parts,
+        "cascade": cascade_profile(problem),
         "solvers": solver_table(problem, states),
         "solver_rollouts": solver_rollouts(overrides),
         "peer": peer_row(problem, states),
@@ -321,6 +356,12 @@ def main(argv: list[str]) -> int:
           f"{floor * 1e3:.0f} ms; ratio {perf['ratio']:.2f}; overhead {perf['overhead_us_per_control_step']:.0f} us "
           f"per control step (medians of {opts['repeats']}, load {perf['load_average'][0]:.1f})")
     print("breakdown per roll-out: " + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in parts.items()))
+    if perf["cascade"]:
+        c = perf["cascade"]
+        print(f"cascade: {c['solve_us_median']:.0f} us per control step (median), {c['qp_per_step']:.2f} QPs per "
+              f"step, a QP {c['qp_backend_us_in_loop_median']:.0f} us in the loop, "
+              f"{c['qp_backend_us_hot_median']:.0f} us hot; "
+              + "; ".join(f"[{k}] {v['steps']} steps {v['solve_us_median']:.0f} us" for k, v in c["by_paths"].items()))
     print("solvers (us per control step, max |dq - daqp|): "
           + ", ".join(f"{k} {v['us_per_step']:.0f} "
                       f"({float('nan') if v['max_deviation'] is None else v['max_deviation']:.1e}, "

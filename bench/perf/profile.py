@@ -83,3 +83,55 @@ class StepTimer:
         if self._original is not None:
             mujoco.mj_step = self._original
             self._original = None
+
+
+class CascadeProfile:
+    """Where a cascade's time goes, while attached to a `bench.controller.cascade.Cascade`: each
+    `solve` (µs) keyed by how its levels went (``last_paths``, e.g. closed-form, qp, qp), and
+    each call of its QP backend's ``solve_ranged`` (µs, with the QP's arguments kept so that
+    `hot_qp_us` can time the same QPs again back to back, out of the roll-out's loop)."""
+
+    def __init__(self) -> None:
+        self.solves: list[tuple[tuple[str, ...], float]] = []
+        self.qps: list[tuple[tuple[Any, ...], float]] = []
+        self._wrapped: list[tuple[Any, str]] = []
+
+    def attach(self, cascade: Any) -> CascadeProfile:
+        clock = time.perf_counter
+        solve, backend = cascade.solve, cascade.solver
+        ranged = getattr(backend, "solve_ranged", None)
+
+        def timed_solve(*args: Any, **kwargs: Any) -> Any:
+            t0 = clock()
+            x = solve(*args, **kwargs)
+            self.solves.append((cascade.last_paths, (clock() - t0) * 1e6))
+            return x
+
+        def timed_qp(*args: Any) -> Any:
+            t0 = clock()
+            u = ranged(*args)  # type: ignore[misc]
+            self.qps.append((tuple(a.copy() for a in args), (clock() - t0) * 1e6))
+            return u
+
+        cascade.solve = timed_solve
+        self._wrapped.append((cascade, "solve"))
+        if ranged is not None:
+            backend.solve_ranged = timed_qp
+            self._wrapped.append((backend, "solve_ranged"))
+        self._backend = backend
+        return self
+
+    def detach(self) -> None:
+        for owner, method in reversed(self._wrapped):
+            delattr(owner, method)
+        self._wrapped.clear()
+
+    def hot_qp_us(self, repeats: int = 20) -> list[float]:
+        """Each recorded QP solved `repeats` times back to back (detached): µs per solve."""
+        out = []
+        for args, _ in self.qps:
+            t0 = time.perf_counter()
+            for _ in range(repeats):
+                self._backend.solve_ranged(*args)
+            out.append((time.perf_counter() - t0) / repeats * 1e6)
+        return out

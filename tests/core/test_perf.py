@@ -9,7 +9,7 @@ from bench.perf import benchmark as perf
 
 FIELDS = ("rollout_wall_s", "physics_floor_s", "ratio", "overhead_us_per_control_step", "breakdown_s", "solvers",
           "peer", "rollouts_per_s", "projected_full_table2_h", "projected_full_table2_h_with_falls", "far_points",
-          "peak_rss_mb_per_worker", "peers")
+          "peak_rss_mb_per_worker", "peers", "cascade")
 
 
 def test_perf_json_has_every_field(tmp_path, monkeypatch):
@@ -37,3 +37,8 @@ def test_perf_json_has_every_field(tmp_path, monkeypatch):
         assert row["steps"] == 20 and row["us_per_step_p90"] >= row["us_per_step_median"] > 0
         assert row["stack"] and row["max_joint_difference_rad"] >= 0
     assert table["rows"]["ours"]["max_joint_difference_rad"] == 0
+    cascade = data["cascade"]  # inside the cascade: every control step's solve, its levels' paths
+    assert cascade["steps"] == data["control_steps"]
+    assert sum(v["steps"] for v in cascade["by_paths"].values()) == cascade["steps"]
+    assert all(len(k.split(", ")) == 3 for k in cascade["by_paths"])  # the default stack's three levels
+    assert cascade["qp_per_step"] > 0 and cascade["qp_backend_us_hot_median"] > 0
