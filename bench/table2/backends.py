@@ -255,6 +255,19 @@ def _orphaned_worker_exits(parent: int) -> None:
         os._exit(ORPHAN_EXIT)
 
 
+def exit_with_grid(grid_pid: int) -> None:
+    """A loky worker's initializer: a thread that ends the worker once its parent, the grid
+    process, is gone. An idle worker waits on its call queue, whose pipe it holds both ends of,
+    so it would never see the grid die (`supervise` covers a worker that is running a run)."""
+
+    def watch() -> None:
+        while True:
+            _orphaned_worker_exits(grid_pid)
+            time.sleep(POLL_S)
+
+    threading.Thread(target=watch, name="bench-exit-with-grid", daemon=True).start()
+
+
 def supervise(task: RunTask) -> dict:
     """Do one run in a process of its own and watch it (see the module doc); its runs.csv row.
     Safe in any thread (no signal handler is installed) and on any machine sharing the store."""
@@ -313,6 +326,11 @@ def supervise(task: RunTask) -> dict:
         if proc is not None:
             _kill(proc)
         shutil.rmtree(tmp, ignore_errors=True)
+        # A run that ended on its own after its grid died (it was about to finish): nobody reads
+        # its row, and an idle loky worker would then wait for the next task for ever (it holds
+        # both ends of its own call queue's pipe, so the grid's death never reaches it).
+        if grid.gone():
+            _orphaned_worker_exits(parent)
 
 
 class Supervisor:
@@ -411,7 +429,8 @@ class LokyBackend(Backend):
         if self.executor is None:
             from joblib.externals.loky import ProcessPoolExecutor
 
-            self.executor = ProcessPoolExecutor(max_workers=self.n_workers)
+            self.executor = ProcessPoolExecutor(max_workers=self.n_workers, initializer=exit_with_grid,
+                                                initargs=(os.getpid(),))
         return self.executor
 
     def submit(self, task: RunTask) -> None:

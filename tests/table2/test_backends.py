@@ -352,3 +352,37 @@ def test_a_worker_refuses_another_code_version(tmp_path):
     assert row["status"] == "failed" and row["reason"].startswith("code version mismatch")
     assert "0123456789abcdef" in row["reason"] and spec.code_version in row["reason"]
     assert RunStore(tmp_path / "runs").failure(spec.key)["reason"] == row["reason"]
+
+
+IDLE_POOL = """
+import os, sys, time
+from joblib.externals.loky import ProcessPoolExecutor
+from bench.table2.backends import exit_with_grid
+pool = ProcessPoolExecutor(max_workers=1, initializer=exit_with_grid, initargs=(os.getpid(),))
+print(pool.submit(os.getpid).result(), flush=True)  # the worker, now idle on its call queue
+time.sleep(600)
+"""
+
+
+def test_an_idle_loky_worker_ends_with_its_grid():
+    """kill -9 of the grid process while its loky worker waits for the next run: the worker ends
+    by itself (`exit_with_grid`); it would otherwise wait on its own call queue for ever."""
+    proc = subprocess.Popen([sys.executable, "-c", IDLE_POOL], cwd=PROJECT_DIR, stdout=subprocess.PIPE, text=True)
+    try:
+        worker = int(proc.stdout.readline())
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        deadline = time.time() + 30
+        while time.time() < deadline and Path(f"/proc/{worker}").exists() and "Z" not in _state(worker):
+            time.sleep(0.2)
+        assert not Path(f"/proc/{worker}").exists() or "Z" in _state(worker), "the idle worker outlived its grid"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+def _state(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return "Z"

@@ -23,7 +23,7 @@ from bench.table2.store import COMPLETE, RunStore
 from .conftest import tiny_args
 
 KILL_DEADLINE_S = 120
-KILL_BUDGET = 5
+KILL_BUDGET = 60  # roll-outs: the second run must outlast the kill by more than the workers take to notice it (<= 1 s)
 RUN_COLUMNS = ["optimizer", "init", "seed", "budget", "n_evaluations", "F_initial", "feasible_initial", "F_best",
                "feasible_best", "improvement", "status", "wall_s"]
 FILES = ["runs.csv", "table2.csv", "table2.md", "report.md", "fig5_convergence.png", "fig6_infeasible_starts.png",
