@@ -424,6 +424,7 @@ class LokyBackend(Backend):
         super().__init__(parallel, out)
         self.executor: Any = None
         self.futures: dict[Any, RunTask] = {}
+        self.pools: dict[Any, Any] = {}  # future -> the pool it was submitted to
 
     def _pool(self) -> Any:
         if self.executor is None:
@@ -434,22 +435,30 @@ class LokyBackend(Backend):
         return self.executor
 
     def submit(self, task: RunTask) -> None:
-        self.futures[self._pool().submit(supervise, task)] = task
+        pool = self._pool()
+        future = pool.submit(supervise, task)
+        self.futures[future] = task
+        self.pools[future] = pool
 
     def as_completed(self) -> Iterator[Outcome]:
         from concurrent.futures import FIRST_COMPLETED, wait
         from concurrent.futures.process import BrokenProcessPool
 
-        from joblib.externals.loky.process_executor import TerminatedWorkerError
+        from joblib.externals.loky.process_executor import ShutdownExecutorError, TerminatedWorkerError
 
+        # A broken pool fails its runs in flight with TerminatedWorkerError or BrokenProcessPool, and
+        # the runs still queued with ShutdownExecutorError once it is shut down: a run of either kind
+        # that had not started goes to the next pool, not into runs.csv as failed.
+        pool_gone = (TerminatedWorkerError, BrokenProcessPool, ShutdownExecutorError)
         while self.futures:
             done, _ = wait(list(self.futures), return_when=FIRST_COMPLETED)
             for future in done:
                 task = self.futures.pop(future)
+                pool = self.pools.pop(future, None)
                 try:
-                    yield Outcome(task, future.result())
-                except (TerminatedWorkerError, BrokenProcessPool) as err:
-                    if self.executor is not None:
+                    row = future.result()
+                except pool_gone as err:
+                    if pool is not None and pool is self.executor:  # not the new pool its queued runs went to
                         self.executor.shutdown(wait=False, kill_workers=True)
                         self.executor = None
                     if started(task):
@@ -459,9 +468,12 @@ class LokyBackend(Backend):
                         self.submit(task)
                 except Exception as err:
                     yield Outcome(task, error=_first_line(err))
+                else:
+                    yield Outcome(task, row)
 
     def cancel(self) -> None:
         self.futures.clear()
+        self.pools.clear()
         self.close()
 
     def close(self) -> None:

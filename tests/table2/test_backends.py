@@ -167,6 +167,20 @@ def test_faults_are_contained_and_retried(tmp_path, faulty, monkeypatch):
     assert not any(store.failure(k) for k in again.key)
 
 
+def test_a_dead_loky_worker_fails_only_its_own_run(tmp_path, faulty, monkeypatch):
+    """loky, 1 worker: the worker dies under seed 0 while seeds 1-4 wait in the pool's queue. The
+    broken pool fails the queued runs too (ShutdownExecutorError, none of them started): they go to
+    a new pool and finish; only seed 0 is a failed run, with its reason."""
+    root, _ = faulty
+    out = tmp_path / "out"
+    rc = quiet_main(faulty_args(out, root, ["kill_worker", "none", "none", "none", "none"], "parallel.n_jobs=1"),
+                    monkeypatch)
+    df = read_runs_csv(out / "runs.csv").set_index("seed")
+    assert df.loc[0].status == "failed" and "loky worker process died" in df.loc[0].reason, df.loc[0].reason
+    assert (df.drop(index=0).status != "failed").all(), df.reason.to_string()
+    assert rc == EXIT_GRID
+
+
 def test_faults_on_dask(tmp_path, faulty):
     """A real LocalCluster of 2 workers: a plugin that raises, a run's process killed with SIGKILL,
     the Dask worker itself killed (KilledWorker): each a failed run with its reason; the others
