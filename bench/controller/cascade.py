@@ -67,7 +67,16 @@ from typing import NamedTuple, Protocol
 import numpy as np
 from scipy.optimize import nnls
 
-from bench.controller.cascade_kernels import CLOSED_FORM_LEVEL, DONE, NOT_FINITE, SKIPPED_LEVEL, advance, run_levels
+from bench.controller.cascade_kernels import (
+    BACKEND_FAILED,
+    CLOSED_FORM_LEVEL,
+    DONE,
+    NOT_FINITE,
+    QP_LEVEL,
+    SKIPPED_LEVEL,
+    advance,
+    run_levels,
+)
 from bench.controller.hierarchy import Levels, QPError, Rows, solve_arrays
 from bench.errors import BenchError
 
@@ -76,7 +85,7 @@ QP = "qp"
 FALLBACK = "fallback"
 ACTIVE_SET = "active-set"
 SKIPPED = "skipped"
-_PATHS = {SKIPPED_LEVEL: SKIPPED, CLOSED_FORM_LEVEL: CLOSED_FORM}  # run_levels' codes
+_PATHS = {SKIPPED_LEVEL: SKIPPED, CLOSED_FORM_LEVEL: CLOSED_FORM, QP_LEVEL: QP}  # run_levels' codes
 
 __all__ = ["Cascade", "QPError", "Rows", "Start", "one_sided", "weighted_sum"]
 
@@ -95,7 +104,10 @@ class Solver(Protocol):
 
     A solver may also offer ``solve_ranged(P, q, C, lo, hi)``: the same with ranged rows
     lo ≤ Cx ≤ hi (±inf for an open side) and nothing else, the form of a cascade level; the
-    cascade then uses it (see `bench.controller.qp.DaqpSolver`)."""
+    cascade then uses it (see `bench.controller.qp.DaqpSolver`). And ``c_entry()``: the buffers
+    with which compiled code makes the same solve through the backend's C entry point
+    (`bench.controller.daqp_c`), or None; the cascade then solves those QPs without leaving
+    its compiled levels."""
 
     def solve(
         self,
@@ -173,6 +185,10 @@ class Cascade:
     fallback
         Solvers (same seam) for the levels the backend fails, tried in order, the first answer
         kept: one solver, a sequence of them, or None (none).
+    compiled_qp
+        Solve the levels' QPs inside the compiled levels when the backend offers a C entry
+        point (``solver.c_entry()``, DAQP): the same solve as its ``solve_ranged``, bit for bit,
+        without a return to Python per QP. False: every QP through ``solve_ranged``/``solve``.
     """
 
     def __init__(
@@ -186,6 +202,7 @@ class Cascade:
         kkt_tol: float = 1e-9,
         active_set_iter: int = 20,
         fallback: Solver | Sequence[Solver] | None = None,
+        compiled_qp: bool = True,
     ) -> None:
         if n < 1:
             raise BenchError(f"cascade: n must be >= 1, got {n}")
@@ -210,6 +227,11 @@ class Cascade:
         self._no_pending = (np.zeros((n, 0)), np.zeros(0), np.zeros(0), 0)  # see `run_levels`
         self._eyes: dict[int, np.ndarray] = {}
         self._paths: list = []  # the last solve's: run_levels' code arrays and QP paths, in order
+        c_entry = getattr(solver, "c_entry", None)
+        self._qp_entry = c_entry() if c_entry is not None else None  # see `run_levels`
+        self.compiled_qp = compiled_qp
+        """Whether `solve` hands the QPs to the backend's C entry point (when it has one); may be
+        switched between solves (`bench.perf` times both ways)."""
 
     @property
     def last_paths(self) -> tuple[str, ...]:
@@ -229,19 +251,21 @@ class Cascade:
         `bench.controller.hierarchy`), from the top or from `start`. Raises `QPError`, naming the
         solver and the level, when a level's QP has no solution. With no task rows, x = 0.
 
-        The levels that need no QP run in one compiled call (`run_levels`); Python takes over
-        only for a level's QP backend (and its active-set re-solve)."""
+        The levels run in one compiled call (`run_levels`), their QPs included when the backend
+        has a C entry point; Python takes over only for a QP backend without one, or for a level
+        whose QP the backend failed (the fallbacks and the active-set re-solve)."""
         A, b, edges = levels
         if start is None:
             k, x, N, first = 0, np.zeros(self.n), self._no_basis, True
         else:
             k, x, N, first = start.k, start.x, start.N, False
         pending = self._no_pending
+        entry = self._qp_entry if self.compiled_qp else None
         paths: list = []
         n_levels = edges.size - 1
         while True:
-            state = run_levels(A, b, edges, k, x, N, first, *pending, *rows,
-                               self.regularization, self.rank_tol, self.feasibility_tol, self.closed_form)
+            state = run_levels(A, b, edges, k, x, N, first, *pending, *rows, self.regularization,
+                               self.rank_tol, self.feasibility_tol, self.closed_form, entry)
             paths.append(state.codes)
             if state.status == DONE:
                 x = state.x
@@ -249,7 +273,8 @@ class Cascade:
             k = state.k
             if state.status == NOT_FINITE:
                 raise BenchError(f"cascade level {k + 1}: A and b must be finite")
-            u, path = self._qp(k + 1, state.q, state.Cu, state.lo, state.hi, state.first)
+            u, path = self._qp(k + 1, state.q, state.Cu, state.lo, state.hi, state.first,
+                               backend_failed=state.status == BACKEND_FAILED)
             paths.append(path)
             if k == n_levels - 1:  # the last level: nothing below needs its free directions
                 x = advance(state.x, state.B, state.d, u, state.B.shape[1])[0]
@@ -270,10 +295,11 @@ class Cascade:
     # -- one level's QP -----------------------------------------------------------------------
 
     def _qp(self, k: int, q: np.ndarray, Cu: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-            first: bool) -> tuple[np.ndarray, str]:
-        """Level k's QP in u (min ½‖u‖² + qᵀu s.t. lo ≤ Cu u ≤ hi) by the backend, else by the
-        fallback solver, else by the active-set re-solve; (u, path), or `QPError`."""
-        u, path = self._backend_solve(self.solver, q, Cu, lo, hi), QP
+            first: bool, backend_failed: bool = False) -> tuple[np.ndarray, str]:
+        """Level k's QP in u (min ½‖u‖² + qᵀu s.t. lo ≤ Cu u ≤ hi) by the backend (unless its
+        compiled call already failed: ``backend_failed``), else by the fallback solver, else by
+        the active-set re-solve; (u, path), or `QPError`."""
+        u, path = (None if backend_failed else self._backend_solve(self.solver, q, Cu, lo, hi)), QP
         for fallback in self.fallback if u is None else ():
             u, path = self._backend_solve(fallback, q, Cu, lo, hi), FALLBACK
             if u is not None:

@@ -25,6 +25,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from bench.controller.daqp_c import solve_ranged as daqp_solve_ranged
+
 
 @njit(cache=True)
 def level_setup(A, b, x, N, first, last, C, e, row_norms, box_index, box_lo, box_hi, eps, rank_tol, tol):
@@ -213,17 +215,18 @@ def advance(x, B, d, u, rank):
 
 
 # Outcome codes of `run_levels` (per level, and for the call).
-SKIPPED_LEVEL, CLOSED_FORM_LEVEL = 0, 1
-DONE, NEEDS_QP, NOT_FINITE = 0, 1, 2
+SKIPPED_LEVEL, CLOSED_FORM_LEVEL, QP_LEVEL = 0, 1, 2
+DONE, NEEDS_QP, NOT_FINITE, BACKEND_FAILED = 0, 1, 2, 3
 
 
 class LevelState(NamedTuple):
     """Where `run_levels` stopped: at level `k` (0-based) with the solution `x` of the levels
     above and the basis `N` of the directions they left free (`first`: none solved yet);
     `status` DONE (x is the hierarchy's solution), NEEDS_QP (level k's QP, set up as
-    `level_setup` returns it in B, d, q, Cu, lo, hi, rank, is the caller's to solve) or
-    NOT_FINITE (level k holds a NaN or an infinity); ``codes[i]`` is SKIPPED_LEVEL or
-    CLOSED_FORM_LEVEL for each level run, −1 for the others."""
+    `level_setup` returns it in B, d, q, Cu, lo, hi, rank, is the caller's to solve),
+    BACKEND_FAILED (the same, after the compiled QP backend found no solution: the caller's
+    fallbacks are next) or NOT_FINITE (level k holds a NaN or an infinity); ``codes[i]`` is
+    SKIPPED_LEVEL, CLOSED_FORM_LEVEL or QP_LEVEL for each level run, −1 for the others."""
 
     k: int
     x: np.ndarray
@@ -242,13 +245,15 @@ class LevelState(NamedTuple):
 
 @njit(cache=True)
 def run_levels(A, b, edges, k, x, N, first, pending_B, pending_d, pending_u, pending_rank,
-               C, e, row_norms, box_index, box_lo, box_hi, eps, rank_tol, tol, closed_form):
-    """The levels k, k+1, ... of a stacked hierarchy, as far as they go in closed form.
+               C, e, row_norms, box_index, box_lo, box_hi, eps, rank_tol, tol, closed_form, qp_entry):
+    """The levels k, k+1, ... of a stacked hierarchy, as far as they go in closed form or by
+    the compiled QP backend.
 
     Why one call for several levels: calling the kernels from Python (arguments checked,
     results boxed) costs about as much as a level's own algebra; most levels of a control step
-    need no QP, so these run here back to back and Python only sees a level that needs its QP
-    backend.
+    need no QP, so these run here back to back. With ``qp_entry`` (DAQP's C entry point,
+    `bench.controller.daqp_c`) a level's QP is solved here too, by the call `daqp.solve` would
+    make; Python only sees a level whose QP that backend failed (or every QP, without it).
 
     Args:
         A, b: every level's rows stacked, shapes (M, n) and (M,); level i is rows
@@ -260,6 +265,8 @@ def run_levels(A, b, edges, k, x, N, first, pending_B, pending_d, pending_u, pen
             ``pending_u`` means none.
         C ... box_hi: the constraint rows (`bench.controller.cascade.Rows`); eps, rank_tol, tol
             as in `level_setup`; closed_form: whether the closed-form shortcut is allowed.
+        qp_entry: a `bench.controller.daqp_c.Entry` (DAQP's struct buffers and settings), or None
+            (the QPs are the caller's; numba then compiles this function without the call).
 
     Returns:
         a `LevelState`.
@@ -280,13 +287,36 @@ def run_levels(A, b, edges, k, x, N, first, pending_B, pending_d, pending_u, pen
             Ak, bk, x, N, first, last, C, e, row_norms, box_index, box_lo, box_hi, eps, rank_tol, tol)
         if not finite:
             return LevelState(k, x, N, first, B, d, q, Cu, lo, hi, rank, NOT_FINITE, codes)
-        if not (closed_form and feasible):
+        if closed_form and feasible:
+            u, code = -q, CLOSED_FORM_LEVEL
+        elif qp_entry is None:
             return LevelState(k, x, N, first, B, d, q, Cu, lo, hi, rank, NEEDS_QP, codes)
-        x, N = advance(x, B, d, -q, B.shape[1] if last else rank)
+        else:
+            u = _daqp_level(q, Cu, lo, hi, qp_entry)
+            if u.size == 0:
+                return LevelState(k, x, N, first, B, d, q, Cu, lo, hi, rank, BACKEND_FAILED, codes)
+            code = QP_LEVEL
+        x, N = advance(x, B, d, u, B.shape[1] if last else rank)
         first = False
-        codes[k] = CLOSED_FORM_LEVEL
+        codes[k] = code
         k += 1
     # Done: only x (and codes) are read; the other slots return arrays the caller passed in,
     # which cost nothing to hand back (a new array would have to be boxed).
     return LevelState(k, x, pending_B, first, pending_B, pending_d, pending_u, pending_B, pending_d, pending_d, 0,
                       DONE, codes)
+
+
+@njit(cache=True)
+def _daqp_level(q, Cu, lo, hi, qp_entry):
+    """A level's QP, min ½‖u‖² + qᵀu s.t. lo ≤ Cu u ≤ hi, by DAQP's C entry point with the
+    arguments `bench.controller.qp.DaqpSolver.solve_ranged` gives `daqp.solve` (H = I, every
+    row an inequality): u, or an empty array when DAQP reports no solution or u is not finite
+    (what `DaqpSolver` maps to None)."""
+    u = np.empty(q.size)
+    lam = np.empty(hi.size)
+    sense = np.zeros(hi.size, dtype=np.int32)
+    flag = daqp_solve_ranged(np.eye(q.size), q, Cu, lo, hi, u, lam, sense, qp_entry.problem, qp_entry.settings,
+                             qp_entry.result)
+    if flag <= 0 or not np.all(np.isfinite(u)):
+        return np.empty(0)
+    return u

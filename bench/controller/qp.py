@@ -18,6 +18,7 @@ import numpy as np
 import qpsolvers
 import scipy.sparse as spa
 
+from bench.controller.daqp_c import Entry, entry
 from bench.errors import BenchError
 
 # Backends whose qpsolvers interface hands lb/ub to the solver as bounds and which treat ±inf
@@ -146,6 +147,12 @@ class DaqpSolver(Backend):
         of a row (upper and lower bound), so a variable bounded on both sides is one row, not
         two. A cascade level's rows are C-contiguous floats, as DAQP reads them."""
         return self._call(P, q, C, hi, lo, self._constants(0, C.shape[0], 0)[0])
+
+    def c_entry(self) -> Entry | None:
+        """The buffers with which compiled code makes `solve_ranged`'s `daqp.solve` call through
+        DAQP's C entry point, with these options (`bench.controller.daqp_c`; checked bit for
+        bit against `solve_ranged`), or None where the installed daqp's structs are unknown."""
+        return entry(self.options)
 
     def _constants(self, ms: int, mi: int, me: int) -> tuple[np.ndarray, np.ndarray]:
         """(senses, default lower bounds) of ms bounds, mi inequality rows and me equality

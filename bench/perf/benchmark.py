@@ -93,11 +93,14 @@ def breakdown(problem) -> dict[str, float]:
 
 
 def cascade_profile(problem) -> dict[str, Any] | None:
-    """Inside the cascade, one roll-out of the start (a `CascadeProfile` attached): per control
-    step, how its levels went and what each kind of step cost (µs, median), QPs per step, and
-    the QP backend's µs per QP in the roll-out's loop and the same QPs solved back to back (the
-    difference is what the loop's other work costs the QP: caches, branch predictors). None for
-    a controller without a cascade."""
+    """Inside the cascade, a roll-out of the start (a `CascadeProfile` attached): per control
+    step, how its levels went and what each kind of step cost (µs, median) and QPs per step, as
+    the cascade runs them (its QPs inside the compiled levels when the backend has a C entry
+    point). Then the same roll-out with every QP through the backend's Python call
+    (``compiled_qp`` off): the whole step's µs that way, and a QP's µs in the roll-out's loop
+    against the same QPs solved back to back, through Python and through the C entry point (the
+    in-loop/hot difference is what the loop's other work costs the QP: caches, branch
+    predictors). None for a controller without a cascade."""
     cascade = getattr(problem.rollout.controller, "hierarchy", None)
     if not isinstance(cascade, Cascade):
         return None
@@ -106,20 +109,31 @@ def cascade_profile(problem) -> dict[str, Any] | None:
         problem.simulate(problem.x0)
     finally:
         prof.detach()
+    compiled = cascade.compiled_qp
+    python_path = CascadeProfile().attach(cascade)
+    cascade.compiled_qp = False
+    try:
+        problem.simulate(problem.x0)
+    finally:
+        cascade.compiled_qp = compiled
+        python_path.detach()
     by_paths: dict[str, list[float]] = {}
     for paths, us in prof.solves:
         by_paths.setdefault(", ".join(paths), []).append(us)
     steps = len(prof.solves)
-    in_loop = [us for _, us in prof.qps]
-    hot = prof.hot_qp_us()
+    qps = sum(paths.count("qp") + paths.count("fallback") + paths.count("active-set") for paths, _ in prof.solves)
+    in_loop = [us for _, us in python_path.qps]
+    hot, hot_c = python_path.hot_qp_us(), python_path.hot_qp_us(entry=True)
     return {
         "steps": steps,
-        "qp_per_step": len(prof.qps) / steps if steps else 0.0,
+        "qp_per_step": qps / steps if steps else 0.0,
         "solve_us_median": statistics.median(us for _, us in prof.solves) if steps else None,
+        "solve_us_median_python_qp": statistics.median(us for _, us in python_path.solves) if steps else None,
         "by_paths": {k: {"steps": len(v), "solve_us_median": statistics.median(v)}
                      for k, v in sorted(by_paths.items(), key=lambda kv: -len(kv[1]))},
         "qp_backend_us_in_loop_median": statistics.median(in_loop) if in_loop else None,
         "qp_backend_us_hot_median": statistics.median(hot) if hot else None,
+        "qp_c_entry_us_hot_median": statistics.median(hot_c) if hot_c else None,
     }
 
 
@@ -358,9 +372,12 @@ def main(argv: list[str]) -> int:
     print("breakdown per roll-out: " + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in parts.items()))
     if perf["cascade"]:
         c = perf["cascade"]
-        print(f"cascade: {c['solve_us_median']:.0f} us per control step (median), {c['qp_per_step']:.2f} QPs per "
-              f"step, a QP {c['qp_backend_us_in_loop_median']:.0f} us in the loop, "
-              f"{c['qp_backend_us_hot_median']:.0f} us hot; "
+        hot_c = c["qp_c_entry_us_hot_median"]
+        print(f"cascade: {c['solve_us_median']:.0f} us per control step (median; "
+              f"{c['solve_us_median_python_qp']:.0f} with its QPs through Python), {c['qp_per_step']:.2f} QPs per "
+              f"step; through Python a QP {c['qp_backend_us_in_loop_median']:.0f} us in the loop, "
+              f"{c['qp_backend_us_hot_median']:.0f} us hot"
+              + ("" if hot_c is None else f", {hot_c:.0f} us hot through the C entry point") + "; "
               + "; ".join(f"[{k}] {v['steps']} steps {v['solve_us_median']:.0f} us" for k, v in c["by_paths"].items()))
     print("solvers (us per control step, max |dq - daqp|): "
           + ", ".join(f"{k} {v['us_per_step']:.0f} "

@@ -42,3 +42,4 @@ def test_perf_json_has_every_field(tmp_path, monkeypatch):
     assert sum(v["steps"] for v in cascade["by_paths"].values()) == cascade["steps"]
     assert all(len(k.split(", ")) == 3 for k in cascade["by_paths"])  # the default stack's three levels
     assert cascade["qp_per_step"] > 0 and cascade["qp_backend_us_hot_median"] > 0
+    assert cascade["qp_c_entry_us_hot_median"] > 0 and cascade["solve_us_median_python_qp"] > 0
