@@ -55,8 +55,9 @@ factorization) satisfies every constraint within ``feasibility_tol``, it is the 
 minimizer too (convex problem) and the QP is skipped.
 
 The per-level algebra (the factorization, the scaling, the live constraint rows, the
-closed-form test) is compiled, in `bench.controller.cascade_kernels`; this class keeps the
-control flow, the QP backend calls and the active-set re-solve.
+closed-form test) is compiled, in `bench.controller.cascade_kernels`, and so are the levels'
+QPs when the backend has a C entry point (DAQP: `bench.controller.daqp_c`); this class keeps
+the control flow, the calls of a backend without one, the fallbacks and the active-set re-solve.
 """
 
 from __future__ import annotations

@@ -11,8 +11,10 @@
   the limits' bounds, and the integration), QP, and bookkeeping (the rest), from a
   `bench.perf.profile.StageTimer` attached to another roll-out in the same rounds.
 - `cascade`: inside the cascade, one roll-out (`bench.perf.profile.CascadeProfile`): how each
-  control step's levels went (closed form or QP) and what each kind of step cost, QPs per step,
-  and a QP backend call's µs in the loop against the same QPs solved back to back.
+  control step's levels went (closed form or QP) and what each kind of step cost, QPs per step;
+  then the same roll-out with its QPs through the backend's Python call (`compiled_qp` off):
+  the step's µs that way, and a QP's µs in the loop against the same QPs solved back to back,
+  through Python and through DAQP's C entry point.
 - `solvers`: each QP backend of the cascade, and DAQP's native hierarchy, on the hierarchy
   problems of `samples` control steps of the roll-out: median time per control step and
   largest deviation of dq from the cascade with daqp.
