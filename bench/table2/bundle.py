@@ -33,6 +33,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from bench.config import PROJECT_DIR
 from bench.errors import BenchError, asks_for_help
 from bench.table2.aggregate import (
     HISTORY_KEYS,
@@ -107,8 +108,17 @@ def _restore_run(src: Path, out: Path, key: str, history: pd.DataFrame) -> str:
         trajectory_frame(problem, outcomes[which]).to_csv(staging / f"{name}.csv.gz", index=False,
                                                           float_format=TRAJECTORY_FORMAT)
     marker = json.loads((run / COMPLETE).read_text())
-    store.commit(staging, key, {**marker, "restored_from": str(src)})
+    store.commit(staging, key, {**marker, "restored_from": _provenance(src)})
     return "restored"
+
+
+def _provenance(src: Path) -> str:
+    """The bundle a run was restored from, as its marker records it: relative to the project
+    when it lies inside (a committed bundle names no machine's folders), else as given."""
+    try:
+        return src.resolve().relative_to(PROJECT_DIR.resolve()).as_posix()
+    except ValueError:
+        return str(src)
 
 
 def restore(src: Path, out: Path, n_jobs: int = -1) -> dict[str, int]:

@@ -72,3 +72,12 @@ def test_bad_input_is_one_line(tmp_path, capsys):
     lines = [line for line in capsys.readouterr().err.splitlines() if line]
     assert len(lines) == 4 and all(line.startswith("error: ") for line in lines)
     shutil.rmtree(tmp_path / "b", ignore_errors=True)
+
+
+def test_a_restored_run_names_its_bundle_relative_to_the_project(tmp_path):
+    """A committed bundle's markers name no machine's folders: inside the project the source
+    is recorded relative to it, outside as given."""
+    from bench.table2.bundle import _provenance
+
+    assert _provenance(PROJECT_DIR / "docs" / "results" / "table2") == "docs/results/table2"
+    assert _provenance(tmp_path / "bundle") == str(tmp_path / "bundle")
