@@ -18,11 +18,7 @@ These names and columns are a contract (README, docs/table2.md): add, never rena
 
 from __future__ import annotations
 
-import contextlib
-import json
 import math
-import os
-import tempfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -30,6 +26,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from bench.atomic import write_json
 from bench.optimize import RunResult
 
 RESULT = "result.json"
@@ -120,26 +117,6 @@ def result_dict(problem: Any, result: RunResult, facts: Mapping[str, Any], *, op
     if facts.get("diagnostics") is not None:  # the start's physics (bench/diagnostics.py)
         summary.update(facts["diagnostics"](problem, record))
     return summary
-
-
-def write_json(path: Path, data: Any) -> None:
-    """JSON (indented) written through a temporary file in the same folder and a rename: a
-    reader sees the old file or the new one, never a part."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # as open() would create it
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(json.dumps(data, indent=2) + "\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
 
 
 def write_run(out: Path, problem: Any, result: RunResult, facts: Mapping[str, Any], *, optimizer: str, init: str,

@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig
 
-from bench.table2.store import atomic_write_bytes, atomic_write_text
+from bench.atomic import atomic_write_bytes, atomic_write_text
 from bench.table2.worker import FAILED, RUN_FIELDS
 
 INFEASIBLE_START = "infeasible_start"

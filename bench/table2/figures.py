@@ -36,8 +36,9 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402
 
+from bench.atomic import atomic_write_bytes  # noqa: E402
 from bench.table2.aggregate import FAILED, INFEASIBLE_START, PERCENT  # noqa: E402
-from bench.table2.store import RunStore, atomic_write_bytes  # noqa: E402
+from bench.table2.store import RunStore  # noqa: E402
 
 INITIAL_COLOR = "black"
 BAND_ALPHA = 0.25

@@ -43,9 +43,10 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
+from bench.atomic import atomic_write_text
 from bench.errors import BenchError, asks_for_help
 from bench.table2.aggregate import FAILED, PERCENT, read_runs_csv, table2_frame
-from bench.table2.store import RunStore, atomic_write_text
+from bench.table2.store import RunStore
 
 INDEX = "index.html"
 PAGES = "html"

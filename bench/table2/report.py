@@ -19,9 +19,10 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
+from bench.atomic import atomic_write_text
 from bench.table2.aggregate import DOUBLE_SLASH, FAILED, INFEASIBLE_START, PERCENT, SLASH, runs_per_set
 from bench.table2.figures import best_so_far
-from bench.table2.store import RunStore, atomic_write_text
+from bench.table2.store import RunStore
 
 CONVERGED = 0.95  # a run has converged once it holds this fraction of its final improvement
 LATE = 0.9  # the improvement a run makes after this fraction of its roll-outs shows whether K cut it short

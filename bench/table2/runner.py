@@ -33,9 +33,10 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from bench.atomic import atomic_write_text
 from bench.errors import BenchError
 from bench.table2.grid import RunSpec
-from bench.table2.store import HOST, STALE_S, RunStore, atomic_write_text
+from bench.table2.store import HOST, STALE_S, RunStore
 from bench.table2.worker import FAILED, RunTask, die_with_parent, failed_row, row_of
 
 

@@ -14,7 +14,7 @@ Layout under ``out/runs/``::
 A run folder counts only with its ``complete.json`` marker, which is written last; the folder
 is renamed into place in one ``os.rename`` (atomic on POSIX), so a kill at any instant leaves
 either no folder or a complete one. Files written outside the run folders (runs.csv, tables,
-figures) go through `atomic_write_bytes` / `atomic_write_text`.
+figures) go through `bench.atomic` (temporary file and rename).
 
 Several machines may share the store (a shared filesystem): commits and failures are renames
 within ``runs/``; the grid's lock (``runs/.lock``) is a file created exclusively, holding its
@@ -36,8 +36,8 @@ import time
 import uuid
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
+from bench.atomic import atomic_write_text
 from bench.errors import BenchError
 
 COMPLETE = "complete.json"
@@ -49,9 +49,6 @@ FAILED = ".failed"
 LOCK = ".lock"
 OWNER = "owner.json"
 STALE_S = 300.0  # a lock or staging folder of another host without a heartbeat for this long is abandoned
-FILE_MODE = 0o666  # before the umask, as open() would create them
-_UMASK = os.umask(0)
-os.umask(_UMASK)
 
 
 def _fsync_dir(path: Path) -> None:
@@ -60,33 +57,6 @@ def _fsync_dir(path: Path) -> None:
         os.fsync(fd)
     finally:
         os.close(fd)
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write `data` to `path` through a temporary file in the same folder and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.chmod(tmp, FILE_MODE & ~_UMASK)
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """`atomic_write_bytes` for UTF-8 text."""
-    atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def write_json(path: Path, data: Any) -> None:
-    """JSON (indented, non-finite floats rejected upstream) written atomically."""
-    atomic_write_text(path, json.dumps(data, indent=2) + "\n")
 
 
 class RunStore:

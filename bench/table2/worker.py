@@ -44,9 +44,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
 
+from bench.atomic import atomic_write_text
 from bench.results import F_MISMATCH_RTOL, TRAJECTORY_FORMAT  # noqa: F401 (kept importable from here)
 from bench.table2.grid import RunSpec
-from bench.table2.store import HOST, PROGRESS, RunStore, atomic_write_text, write_progress
+from bench.table2.store import HOST, PROGRESS, RunStore, write_progress
 
 #: The columns of runs.csv that come from result.json, in order.
 RUN_FIELDS = (
