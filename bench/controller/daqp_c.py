@@ -13,6 +13,10 @@ The structs below mirror daqp 0.11.0's C headers (csrc/include/types.h: `DAQPPro
 `DAQPSettings`; csrc/include/api.h: `DAQPResult`) field by field, with C alignment. A layout is
 only valid for the version it was read from: with any other installed daqp, `entry()` returns
 None and callers keep the Python path (`daqp.solve`).
+
+numba's cache keys a compiled function on its own file only: after editing `solve_ranged`
+here, touch `bench/controller/cascade_kernels.py` (whose cached `run_levels` calls it) or delete
+its ``__pycache__/*.nbi``, or the old machine code is loaded.
 """
 
 from __future__ import annotations
