@@ -292,7 +292,7 @@ def run_levels(A, b, edges, k, x, N, first, pending_B, pending_d, pending_u, pen
         elif qp_entry is None:
             return LevelState(k, x, N, first, B, d, q, Cu, lo, hi, rank, NEEDS_QP, codes)
         else:
-            u = _daqp_level(q, Cu, lo, hi, qp_entry)
+            u = daqp_level(q, Cu, lo, hi, qp_entry)
             if u.size == 0:
                 return LevelState(k, x, N, first, B, d, q, Cu, lo, hi, rank, BACKEND_FAILED, codes)
             code = QP_LEVEL
@@ -307,7 +307,7 @@ def run_levels(A, b, edges, k, x, N, first, pending_B, pending_d, pending_u, pen
 
 
 @njit(cache=True)
-def _daqp_level(q, Cu, lo, hi, qp_entry):
+def daqp_level(q, Cu, lo, hi, qp_entry):
     """A level's QP, min ½‖u‖² + qᵀu s.t. lo ≤ Cu u ≤ hi, by DAQP's C entry point with the
     arguments `bench.controller.qp.DaqpSolver.solve_ranged` gives `daqp.solve` (H = I, every
     row an inequality): u, or an empty array when DAQP reports no solution or u is not finite

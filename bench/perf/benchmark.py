@@ -58,7 +58,7 @@ from hydra.utils import instantiate
 from joblib import Parallel, delayed
 
 from bench.config import load_config
-from bench.controller.cascade import Cascade
+from bench.controller.cascade import ACTIVE_SET, FALLBACK, QP, Cascade
 from bench.controller.daqp_hierarchy import DaqpHierarchy
 from bench.controller.hierarchy import Hierarchy, Levels, QPError, Rows
 from bench.errors import asks_for_help
@@ -123,7 +123,7 @@ def cascade_profile(problem) -> dict[str, Any] | None:
     for paths, us in prof.solves:
         by_paths.setdefault(", ".join(paths), []).append(us)
     steps = len(prof.solves)
-    qps = sum(paths.count("qp") + paths.count("fallback") + paths.count("active-set") for paths, _ in prof.solves)
+    qps = sum(sum(paths.count(p) for p in (QP, FALLBACK, ACTIVE_SET)) for paths, _ in prof.solves)
     in_loop = [us for _, us in python_path.qps]
     hot, hot_c = python_path.hot_qp_us(), python_path.hot_qp_us(entry=True)
     return {

@@ -17,9 +17,8 @@ from functools import partial
 from typing import Any
 
 import mujoco
-import numpy as np
 
-from bench.controller.daqp_c import solve_ranged
+from bench.controller.cascade_kernels import daqp_level
 
 STAGES = {"tasks": ("controller", "prepare"), "qp": ("hierarchy", "solve"), "kinematics": ("controller", "integrate"),
           "physics": ("rollout", "physics_period")}
@@ -132,20 +131,17 @@ class CascadeProfile:
 
     def hot_qp_us(self, repeats: int = 20, entry: bool = False) -> list[float]:
         """Each recorded QP solved `repeats` times back to back (detached): µs per solve, by the
-        backend's ``solve_ranged``, or with ``entry`` through its C entry point (a
-        `bench.controller.daqp_c` call from Python, as the cascade's compiled levels make it;
-        empty if the backend has none)."""
+        backend's ``solve_ranged``, or with ``entry`` through its C entry point
+        (`bench.controller.cascade_kernels.daqp_level`, the call the cascade's compiled levels
+        make; empty if the backend has none)."""
         c_entry = getattr(self._backend, "c_entry", None)
         buffers = c_entry() if entry and c_entry is not None else None
         if entry and buffers is None:
             return []
         out = []
         for P, q, C, lo, hi in (args for args, _ in self.qps):
-            if buffers is not None:
-                x, lam, sense = np.empty(q.size), np.empty(hi.size), np.zeros(hi.size, dtype=np.int32)
-                solve = partial(solve_ranged, P, q, C, lo, hi, x, lam, sense, *buffers)
-            else:
-                solve = partial(self._backend.solve_ranged, P, q, C, lo, hi)
+            solve = (partial(daqp_level, q, C, lo, hi, buffers) if buffers is not None
+                     else partial(self._backend.solve_ranged, P, q, C, lo, hi))
             solve()  # loaded, compiled
             t0 = time.perf_counter()
             for _ in range(repeats):
