@@ -75,6 +75,7 @@ from bench.controller.cascade_kernels import (
     NOT_FINITE,
     QP_LEVEL,
     SKIPPED_LEVEL,
+    LevelState,
     advance,
     run_levels,
 )
@@ -255,22 +256,18 @@ class Cascade:
         The levels run in one compiled call (`run_levels`), their QPs included when the backend
         has a C entry point; Python takes over only for a QP backend without one, or for a level
         whose QP the backend failed (the fallbacks and the active-set re-solve)."""
-        A, b, edges = levels
-        if start is None:
-            k, x, N, first = 0, np.zeros(self.n), self._no_basis, True
-        else:
-            k, x, N, first = start.k, start.x, start.N, False
-        pending = self._no_pending
-        entry = self._qp_entry if self.compiled_qp else None
-        paths: list = []
+        args = self.kernel_arguments(levels, rows, start)
+        return self.resume(levels, args, run_levels(*args))
+
+    def resume(self, levels: Levels, args: tuple, state: LevelState) -> np.ndarray:
+        """The rest of a `solve` after its first compiled call, ``state = run_levels(*args)``:
+        the levels it handed back (a QP through Python, the fallbacks, the active-set re-solve)
+        and the compiled calls after each; x. A caller that made the first call inside its own
+        compiled code (`bench.controller.controller.control_step`) finishes here."""
+        edges = levels.edges
         n_levels = edges.size - 1
-        while True:
-            state = run_levels(A, b, edges, k, x, N, first, *pending, *rows, self.regularization,
-                               self.rank_tol, self.feasibility_tol, self.closed_form, entry)
-            paths.append(state.codes)
-            if state.status == DONE:
-                x = state.x
-                break
+        paths: list = [state.codes]
+        while state.status != DONE:
             k = state.k
             if state.status == NOT_FINITE:
                 raise BenchError(f"cascade level {k + 1}: A and b must be finite")
@@ -278,12 +275,27 @@ class Cascade:
                                backend_failed=state.status == BACKEND_FAILED)
             paths.append(path)
             if k == n_levels - 1:  # the last level: nothing below needs its free directions
-                x = advance(state.x, state.B, state.d, u, state.B.shape[1])[0]
-                break
-            x, N, first = state.x, state.N, state.first
-            pending, k = (state.B, state.d, u, state.rank), k + 1
+                self._paths = paths
+                return advance(state.x, state.B, state.d, u, state.B.shape[1])[0]
+            # On from the next level, this one's QP solution pending (advanced first); args[11:],
+            # the rows and the settings, unchanged.
+            args = (*args[:3], k + 1, state.x, state.N, state.first, state.B, state.d, u, state.rank, *args[11:])
+            state = run_levels(*args)
+            paths.append(state.codes)
         self._paths = paths
-        return x
+        return state.x
+
+    def kernel_arguments(self, levels: Levels, rows: Rows, start: Start | None = None) -> tuple:
+        """`run_levels`' arguments for the first call of a `solve` of `levels` under `rows`, from
+        the top or from `start` (`bench.perf` replays a solve's compiled part with them)."""
+        A, b, edges = levels
+        if start is None:
+            k, x, N, first = 0, np.zeros(self.n), self._no_basis, True
+        else:
+            k, x, N, first = start.k, start.x, start.N, False
+        entry = self._qp_entry if self.compiled_qp else None
+        return (A, b, edges, k, x, N, first, *self._no_pending, *rows, self.regularization, self.rank_tol,
+                self.feasibility_tol, self.closed_form, entry)
 
     def solve_arrays(self, levels: Iterable[tuple[np.ndarray, np.ndarray]], G: np.ndarray | None = None,
                      h: np.ndarray | None = None, lb: np.ndarray | None = None,

@@ -1,6 +1,6 @@
 """Benchmark (not a test): what one roll-out costs, against its bare physics. `make bench`.
 
-    python -m bench.perf [repeats=5] [init=all] [samples=60] [grid_rollouts=8] [other Hydra overrides]
+    python -m bench.perf [repeats=5] [init=all] [samples=60] [grid_rollouts=8] [hot_repeats=20] [other Hydra overrides]
 
 - `rollout_wall_s`: median over `repeats` roll-outs of the configured stack on `init`.
 - `physics_floor_s`: the same roll-out's physics alone: its own loop (`Rollout.run`) replaying
@@ -8,13 +8,17 @@
   box's mass added at the same step). Roll-out and floor are interleaved so that machine noise
   hits both alike; `ratio` = rollout_wall_s / physics_floor_s.
 - `breakdown_s`: seconds per roll-out in physics, kinematics and Jacobians (the tasks' rows and
-  the limits' bounds, and the integration), QP, and bookkeeping (the rest), from a
-  `bench.perf.profile.StageTimer` attached to another roll-out in the same rounds.
-- `cascade`: inside the cascade, one roll-out (`bench.perf.profile.CascadeProfile`): how each
+  the limits' bounds, and the integration), QP, and bookkeeping (the rest of that roll-out's
+  wall time), from a `bench.perf.profile.StageTimer` attached to another roll-out in the same
+  rounds, whose control steps run in their parts (`compiled_step` off: the one compiled call
+  of a step has no parts to time; the roll-outs above run it).
+- `cascade`: inside the cascade, one roll-out in parts (`bench.perf.profile.CascadeProfile`): how each
   control step's levels went (closed form or QP) and what each kind of step cost, QPs per step;
   then the same roll-out with its QPs through the backend's Python call (`compiled_qp` off):
   the step's µs that way, and a QP's µs in the loop against the same QPs solved back to back,
-  through Python and through DAQP's C entry point.
+  through Python and through DAQP's C entry point; `cascade.hot`: every solve of a third
+  roll-out replayed `hot_repeats` times back to back, µs per control step from Python, its compiled levels alone,
+  and their factorizations alone (the arithmetic's share, against the in-loop step).
 - `solvers`: each QP backend of the cascade, and DAQP's native hierarchy, on the hierarchy
   problems of `samples` control steps of the roll-out: median time per control step and
   largest deviation of dq from the cascade with daqp.
@@ -48,6 +52,8 @@ import platform
 import resource
 import statistics
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -84,17 +90,34 @@ def physics_floor(problem, record) -> float:
     return steps.seconds
 
 
+@contextmanager
+def in_parts(problem) -> Iterator[None]:
+    """The controller's step in its four timed parts for a while (`compiled_step` off: the one
+    compiled call has no parts to wrap), then as it was."""
+    ctl = problem.rollout.controller
+    compiled = getattr(ctl, "compiled_step", False)
+    ctl.compiled_step = False
+    try:
+        yield
+    finally:
+        ctl.compiled_step = compiled
+
+
 def breakdown(problem) -> dict[str, float]:
-    """Seconds per stage of one roll-out of the start (a `StageTimer` attached for it)."""
+    """Seconds per stage of one roll-out of the start, its step in parts (a `StageTimer`
+    attached for it), and the roll-out's own wall time (``wall``)."""
     timer = StageTimer().attach(problem.rollout)
     try:
-        problem.simulate(problem.x0)
+        with in_parts(problem):
+            t0 = time.perf_counter()
+            problem.simulate(problem.x0)
+            wall = time.perf_counter() - t0
     finally:
         timer.detach()
-    return dict(timer.seconds)
+    return {**timer.seconds, "wall": wall}
 
 
-def cascade_profile(problem) -> dict[str, Any] | None:
+def cascade_profile(problem, hot_repeats: int = 20) -> dict[str, Any] | None:
     """Inside the cascade, a roll-out of the start (a `CascadeProfile` attached): per control
     step, how its levels went and what each kind of step cost (µs, median) and QPs per step, as
     the cascade runs them (its QPs inside the compiled levels when the backend has a C entry
@@ -102,23 +125,35 @@ def cascade_profile(problem) -> dict[str, Any] | None:
     (``compiled_qp`` off): the whole step's µs that way, and a QP's µs in the roll-out's loop
     against the same QPs solved back to back, through Python and through the C entry point (the
     in-loop/hot difference is what the loop's other work costs the QP: caches, branch
-    predictors). None for a controller without a cascade."""
+    predictors). Last, ``hot``: a third roll-out's solves replayed back to back
+    (`CascadeProfile.hot_solve_us`), µs per control step from Python, compiled alone, and the
+    levels' factorizations alone: what the arithmetic itself costs, against the in-loop
+    `solve_us_median`. None for a controller without a cascade."""
     cascade = getattr(problem.rollout.controller, "hierarchy", None)
     if not isinstance(cascade, Cascade):
         return None
     prof = CascadeProfile().attach(cascade)
     try:
-        problem.simulate(problem.x0)
+        with in_parts(problem):
+            problem.simulate(problem.x0)
     finally:
         prof.detach()
     compiled = cascade.compiled_qp
     python_path = CascadeProfile().attach(cascade)
     cascade.compiled_qp = False
     try:
-        problem.simulate(problem.x0)
+        with in_parts(problem):
+            problem.simulate(problem.x0)
     finally:
         cascade.compiled_qp = compiled
         python_path.detach()
+    kept = CascadeProfile(keep_inputs=True).attach(cascade)
+    try:
+        with in_parts(problem):
+            problem.simulate(problem.x0)
+    finally:
+        kept.detach()
+    hot_steps = kept.hot_solve_us(hot_repeats)
     by_paths: dict[str, list[float]] = {}
     for paths, us in prof.solves:
         by_paths.setdefault(", ".join(paths), []).append(us)
@@ -136,6 +171,8 @@ def cascade_profile(problem) -> dict[str, Any] | None:
         "qp_backend_us_in_loop_median": statistics.median(in_loop) if in_loop else None,
         "qp_backend_us_hot_median": statistics.median(hot) if hot else None,
         "qp_c_entry_us_hot_median": statistics.median(hot_c) if hot_c else None,
+        "hot": {"steps": len(kept.inputs),
+                **{f"{k}_us_median": statistics.median(v) if v else None for k, v in hot_steps.items()}},
     }
 
 
@@ -302,7 +339,7 @@ def main(argv: list[str]) -> int:
     if any(a.partition("=")[0] == "scaling" and a.partition("=")[2] not in ("0", "false") for a in argv):
         return scaling(argv)  # python -m bench.perf scaling=1: the grid's backends instead (outputs/bench/scaling.json)
     opts: dict[str, Any] = {"repeats": 5, "init": "all", "samples": 60, "grid_rollouts": 8, "feasible_starts": 12,
-                            "peer_steps": 500}
+                            "peer_steps": 500, "hot_repeats": 20}
     overrides = []
     for arg in argv:
         key, _, value = arg.partition("=")
@@ -326,7 +363,7 @@ def main(argv: list[str]) -> int:
     stage = {k: statistics.median(s.get(k, 0.0) for s in stages) for k in ("physics", "tasks", "kinematics", "qp")}
     parts = {"physics": stage["physics"], "kinematics_and_jacobians": stage["tasks"] + stage["kinematics"],
              "qp": stage["qp"]}
-    parts["bookkeeping"] = max(wall - sum(parts.values()), 0.0)
+    parts["bookkeeping"] = max(statistics.median(s["wall"] for s in stages) - sum(parts.values()), 0.0)
     states = sample_problems(problem, opts["samples"])
     tp = throughput(overrides, opts["grid_rollouts"], 0.01)
     far = throughput(overrides, opts["grid_rollouts"], 0.1)
@@ -347,7 +384,7 @@ def main(argv: list[str]) -> int:
         "ratio": wall / floor,
         "overhead_us_per_control_step": (wall - floor) / steps * 1e6,
         "breakdown_s": parts,
-        "cascade": cascade_profile(problem),
+        "cascade": cascade_profile(problem, opts["hot_repeats"]),
         "solvers": solver_table(problem, states),
         "solver_rollouts": solver_rollouts(overrides),
         "peer": peer_row(problem, states),
@@ -381,6 +418,10 @@ def main(argv: list[str]) -> int:
               f"{c['qp_backend_us_hot_median']:.0f} us hot"
               + ("" if hot_c is None else f", {hot_c:.0f} us hot through the C entry point") + "; "
               + "; ".join(f"[{k}] {v['steps']} steps {v['solve_us_median']:.0f} us" for k, v in c["by_paths"].items()))
+        h = c["hot"]
+        print(f"cascade hot (its {h['steps']} solves replayed back to back): {h['solve_us_median']:.0f} us per control "
+              f"step from Python, {h['compiled_us_median']:.0f} us compiled alone, of which the levels' "
+              f"factorizations {h['factorizations_us_median']:.0f} us")
     print("solvers (us per control step, max |dq - daqp|): "
           + ", ".join(f"{k} {v['us_per_step']:.0f} "
                       f"({float('nan') if v['max_deviation'] is None else v['max_deviation']:.1e}, "

@@ -17,8 +17,11 @@ from functools import partial
 from typing import Any
 
 import mujoco
+import numpy as np
+from numba import njit
 
-from bench.controller.cascade_kernels import daqp_level
+from bench.controller.cascade_kernels import _level_basis, advance, daqp_level, level_setup, run_levels
+from bench.controller.hierarchy import Levels, Rows
 
 STAGES = {"tasks": ("controller", "prepare"), "qp": ("hierarchy", "solve"), "kinematics": ("controller", "integrate"),
           "physics": ("rollout", "physics_period")}
@@ -92,11 +95,15 @@ class CascadeProfile:
     """Where a cascade's time goes, while attached to a `bench.controller.cascade.Cascade`: each
     `solve` (µs) keyed by how its levels went (``last_paths``, e.g. closed-form, qp, qp), and
     each call of its QP backend's ``solve_ranged`` (µs, with the QP's arguments kept so that
-    `hot_qp_us` can time the same QPs again back to back, out of the roll-out's loop)."""
+    `hot_qp_us` can time the same QPs again back to back, out of the roll-out's loop). With
+    ``keep_inputs`` each solve's levels and rows are kept too (copies, made after its timing),
+    for `hot_solve_us`."""
 
-    def __init__(self) -> None:
+    def __init__(self, keep_inputs: bool = False) -> None:
         self.solves: list[tuple[tuple[str, ...], float]] = []
         self.qps: list[tuple[tuple[Any, ...], float]] = []
+        self.inputs: list[tuple[Levels, Rows]] = []
+        self.keep_inputs = keep_inputs
         self._wrapped: list[tuple[Any, str]] = []
 
     def attach(self, cascade: Any) -> CascadeProfile:
@@ -108,6 +115,9 @@ class CascadeProfile:
             t0 = clock()
             x = solve(*args, **kwargs)
             self.solves.append((cascade.last_paths, (clock() - t0) * 1e6))
+            if self.keep_inputs:
+                (A, b, edges), rows = args[:2]
+                self.inputs.append((Levels(A.copy(), b.copy(), edges.copy()), Rows(*(a.copy() for a in rows))))
             return x
 
         def timed_qp(*args: Any) -> Any:
@@ -122,6 +132,7 @@ class CascadeProfile:
             backend.solve_ranged = timed_qp
             self._wrapped.append((backend, "solve_ranged"))
         self._backend = backend
+        self._cascade = cascade
         return self
 
     def detach(self) -> None:
@@ -148,3 +159,74 @@ class CascadeProfile:
                 solve()
             out.append((time.perf_counter() - t0) / repeats * 1e6)
         return out
+
+    def hot_solve_us(self, repeats: int = 20) -> dict[str, list[float]]:
+        """Each kept solve (``keep_inputs``) replayed `repeats` times back to back (detached), out
+        of the roll-out's loop, µs per control step three ways:
+
+        - ``solve``: the cascade's `solve` from Python, as the roll-out calls it;
+        - ``compiled``: its first `run_levels` call alone, repeated inside one compiled loop (no
+          Python at all: the levels, and their QPs when the backend has a C entry point);
+        - ``factorizations``: each level's basis alone (`_level_basis`: the product with the
+          higher levels' null space, the QR, Cholesky or SVD, the triangular solve), repeated
+          in a compiled loop, summed over the levels.
+
+        The bases do not depend on the levels' solutions, so the levels' null spaces are
+        followed here with each level's unconstrained step (`level_setup`, `advance`), in the
+        order `run_levels` takes them (a level without rows, or with no direction left, is
+        skipped)."""
+        cascade = self._cascade
+        out: dict[str, list[float]] = {"solve": [], "compiled": [], "factorizations": []}
+        clock = time.perf_counter
+        for levels, rows in self.inputs:
+            cascade.solve(levels, rows)  # loaded, compiled
+            t0 = clock()
+            for _ in range(repeats):
+                cascade.solve(levels, rows)
+            out["solve"].append((clock() - t0) / repeats * 1e6)
+            args = cascade.kernel_arguments(levels, rows)
+            _repeat_levels(1, *args)
+            t0 = clock()
+            _repeat_levels(repeats, *args)
+            out["compiled"].append((clock() - t0) / repeats * 1e6)
+            out["factorizations"].append(self._factorizations_us(cascade, levels, rows, repeats))
+        return out
+
+    @staticmethod
+    def _factorizations_us(cascade: Any, levels: Levels, rows: Rows, repeats: int) -> float:
+        A, b, edges = levels
+        eps, rank_tol, tol = cascade.regularization, cascade.rank_tol, cascade.feasibility_tol
+        x, N, first, us = np.zeros(A.shape[1]), np.zeros((A.shape[1], 0)), True, 0.0
+        n_levels = edges.size - 1
+        for k in range(n_levels):
+            Ak, bk = A[edges[k]:edges[k + 1]], b[edges[k]:edges[k + 1]]
+            if Ak.shape[0] == 0 or (not first and N.shape[1] == 0):
+                continue
+            last = k == n_levels - 1
+            _repeat_basis(1, Ak, N, first, last, eps, rank_tol)
+            t0 = time.perf_counter()
+            _repeat_basis(repeats, Ak, N, first, last, eps, rank_tol)
+            us += (time.perf_counter() - t0) / repeats * 1e6
+            B, d, q, _, _, _, rank, _, _ = level_setup(Ak, bk, x, N, first, last, *rows, eps, rank_tol, tol)
+            x, N = advance(x, B, d, -q, B.shape[1] if last else rank)
+            first = False
+        return us
+
+
+@njit(cache=True)
+def _repeat_levels(n, *args):
+    """`run_levels(*args)` n times in one compiled loop (the timing's call costs once); a sum
+    of the results is returned so that no call can be optimized away."""
+    total = 0.0
+    for _ in range(n):
+        total += run_levels(*args).x[0]
+    return total
+
+
+@njit(cache=True)
+def _repeat_basis(n, A, N, first, last, eps, rank_tol):
+    """`_level_basis` n times in one compiled loop (a sum of the results returned, as above)."""
+    total = 0.0
+    for _ in range(n):
+        total += _level_basis(A, N, first, last, eps, rank_tol)[0][0, 0]
+    return total

@@ -14,7 +14,7 @@ FIELDS = ("rollout_wall_s", "physics_floor_s", "ratio", "overhead_us_per_control
 
 def test_perf_json_has_every_field(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    assert perf.main(["repeats=1", "samples=2", "grid_rollouts=1", "peer_steps=20"]) == 0
+    assert perf.main(["repeats=1", "samples=2", "grid_rollouts=1", "peer_steps=20", "hot_repeats=1"]) == 0
     data = json.loads((tmp_path / "outputs" / "bench" / "perf.json").read_text())
     for key in FIELDS:
         assert key in data, key
@@ -43,3 +43,6 @@ def test_perf_json_has_every_field(tmp_path, monkeypatch):
     assert all(len(k.split(", ")) == 3 for k in cascade["by_paths"])  # the default stack's three levels
     assert cascade["qp_per_step"] > 0 and cascade["qp_backend_us_hot_median"] > 0
     assert cascade["qp_c_entry_us_hot_median"] > 0 and cascade["solve_us_median_python_qp"] > 0
+    hot = cascade["hot"]  # the same solves replayed: from Python, compiled alone, factorizations alone
+    assert hot["steps"] == data["control_steps"]
+    assert all(hot[f"{k}_us_median"] > 0 for k in ("solve", "compiled", "factorizations"))
