@@ -27,7 +27,10 @@ are simple bounds, which keep the QPs small and make the cascade's closed-form c
 comparison.
 
 A control step is four calls — `level_rows`, `joint_bounds`, the hierarchy's `solve`,
-`integrate` — which `bench.perf` wraps to time them; nothing here measures itself.
+`integrate` — which `bench.perf` wraps to time them; nothing here measures itself. With the
+cascade, built-in tasks and MuJoCo's C functions at hand, `HQPController.plan` makes the same
+calls for a block of steps in one compiled call (`control_steps`), leaving it only for a level
+its QP backend failed (`compiled_step`; off, each step runs in its four parts).
 """
 
 from __future__ import annotations
@@ -44,7 +47,9 @@ from hydra.utils import instantiate
 from numba import njit
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
+from bench.controller import mujoco_c
 from bench.controller.cascade import Cascade
+from bench.controller.cascade_kernels import DONE, run_levels
 from bench.controller.daqp_hierarchy import DaqpHierarchy
 from bench.controller.hierarchy import Levels, Rows
 from bench.controller.rows import PYTHON, Kinematics, TaskTable, gather_rows, task_rows
@@ -139,7 +144,7 @@ class StackController:
             mink.VelocityLimit(self.model, dict(zip(joints, self.joint_speeds(joints), strict=True))),
         ]
         ids = [self.model.joint(j).id for j in joints]
-        self.joint_qpos = self.model.jnt_qposadr[ids]
+        self.joint_qpos = self.model.jnt_qposadr[ids].astype(np.intp)  # MuJoCo's int32: NumPy indexes faster by intp
         self.joint_dof = self.model.jnt_dofadr[ids]
         ranges = self.model.jnt_range[ids]
         self._q_low = ranges[:, 0] + self.position_margin
@@ -169,6 +174,21 @@ class StackController:
             task.track(references, k)
         self.integrate(self.solve())
         return self._qpos[self.joint_qpos]  # a copy (fancy indexing)
+
+    def plan(self, references: Mapping[str, np.ndarray], start: int, stop: int, out: np.ndarray,
+             fallbacks: np.ndarray) -> tuple[int, BenchError | None]:
+        """Control periods start..stop-1, each a `step` toward the references at instant j + 1:
+        its joint references (rad) into ``out[j - start]``, `qp_fallbacks` after it into
+        ``fallbacks[j - start]``. Returns the first period not planned and the error that
+        stopped there (None: all were; a failed step's count is written too)."""
+        for j in range(start, stop):
+            try:
+                out[j - start] = self.step(references, j + 1)
+            except BenchError as err:
+                fallbacks[j - start] = self.qp_fallbacks
+                return j, err
+            fallbacks[j - start] = self.qp_fallbacks
+        return stop, None
 
     def integrate(self, dq: np.ndarray) -> None:
         """Move the kinematic copy by dq (the configuration displacement over one period) and
@@ -226,12 +246,15 @@ class HQPController(StackController):
             (called with ``n`` and ``regularization``).
         hierarchy_options: keyword arguments for the chosen solver (e.g. DAQP's
             ``primal_tol``).
+        compiled_step: run each control step as one compiled call where it can (see
+            `compiled_step`); False (``+controller.compiled_step=false``): in its four parts.
         The rest as `StackController`.
     """
 
     def __init__(self, hierarchy: str | Mapping[str, Any] = "cascade",
-                 hierarchy_options: Mapping[str, Any] | None = None, **kwargs: Any):
+                 hierarchy_options: Mapping[str, Any] | None = None, compiled_step: bool = True, **kwargs: Any):
         super().__init__(**kwargs)
+        self._wants_compiled_step = bool(compiled_step)
         if isinstance(hierarchy, str) and hierarchy not in HIERARCHIES:
             raise BenchError(f"controller.hierarchy: expected one of {', '.join(HIERARCHIES)} "
                              f"or a config with _target_, got {hierarchy!r}")
@@ -282,6 +305,24 @@ class HQPController(StackController):
              self._dq_lo, self._dq_hi))
         self._references: Mapping[str, np.ndarray] | None = None
         self._reference_rows = np.zeros((0, 0))
+        # The whole step compiled (`control_step`): the fused rows above, the cascade's levels,
+        # and MuJoCo's update of the kinematic copy through its C functions.
+        self._velocity = np.zeros(nv)  # dq / dt, as mink's integrate_inplace takes it
+        self._can_compile_step = (self._fused is not None and isinstance(self.hierarchy, Cascade)
+                                  and mujoco_c.available(self.model, self.configuration.data))
+        self._one_step = np.zeros((1, self.joint_qpos.size))  # `step`'s period, planned alone
+        self._one_count = np.zeros(1, dtype=np.int64)
+
+    @property
+    def compiled_step(self) -> bool:
+        """Whether `step` and `plan` run as one compiled call: where they can (a cascade,
+        built-in tasks, MuJoCo's C functions at hand), unless switched off; may be switched
+        between steps (`bench.perf` times the step's parts)."""
+        return self._wants_compiled_step and self._can_compile_step
+
+    @compiled_step.setter
+    def compiled_step(self, on: bool) -> None:
+        self._wants_compiled_step = bool(on)
 
     def _make_hierarchy(self, nv: int) -> Any:
         choice, options = self.hierarchy_choice, self.hierarchy_options
@@ -324,10 +365,46 @@ class HQPController(StackController):
 
     def step(self, references: Mapping[str, np.ndarray], k: int) -> np.ndarray:
         """One control period (see `StackController.step`): the rows and bounds prepared by
-        `prepare`, the hierarchy solved, the copy integrated."""
-        self.prepare(references, k)
-        self.integrate(self.hierarchy.solve(self._levels, self._limit_rows))
-        return self._qpos[self.joint_qpos]  # a copy (fancy indexing)
+        `prepare`, the hierarchy solved, the copy integrated — with `compiled_step`, all in one
+        compiled call, the cascade resumed in Python only for a level its backend failed."""
+        if not self.compiled_step:
+            self.prepare(references, k)
+            self.integrate(self.hierarchy.solve(self._levels, self._limit_rows))
+            return self._qpos[self.joint_qpos]  # a copy (fancy indexing)
+        _, err = self.plan(references, k - 1, k, self._one_step, self._one_count)
+        if err is not None:
+            raise err
+        return self._one_step[0].copy()
+
+    def plan(self, references: Mapping[str, np.ndarray], start: int, stop: int, out: np.ndarray,
+             fallbacks: np.ndarray) -> tuple[int, BenchError | None]:
+        """`StackController.plan`; with `compiled_step`, the periods' steps run in one compiled
+        call (`control_steps`) as far as their levels go there, the cascade resumed in Python
+        for a step one of its levels' backend failed, and on."""
+        if not self.compiled_step or self._fused is None:
+            return super().plan(references, start, stop, out, fallbacks)
+        self._follow(references)
+        targets, rows, gather, bounds = self._fused
+        args = self.hierarchy.kernel_arguments(self._levels, self._limit_rows)
+        j = start
+        while j < stop:
+            done = j
+            j, state = control_steps(j, stop, out[j - start:], self.joint_qpos, self._reference_rows, self._follows,
+                                     targets, rows, gather, bounds, args, self.model._address,
+                                     self.configuration.data._address, self._qpos, self.dt, self._velocity)
+            fallbacks[done - start:j - start] = self.qp_fallbacks  # no fallback inside the compiled call
+            try:
+                x = self.hierarchy.resume(self._levels, args, state)  # its paths, or the levels left
+            except BenchError as err:
+                fallbacks[j - start] = self.qp_fallbacks
+                return j, err
+            if j == stop:
+                break
+            self.integrate(x)  # period j's levels went back to Python: its step ends here
+            out[j - start] = self._qpos[self.joint_qpos]
+            fallbacks[j - start] = self.qp_fallbacks
+            j += 1
+        return stop, None
 
     def prepare(self, references: Mapping[str, np.ndarray], k: int) -> None:
         """Track the references at instant k and fill the levels' rows and the limits' bounds:
@@ -338,17 +415,20 @@ class HQPController(StackController):
             self.level_rows()
             self.joint_bounds()
             return
-        if references is not self._references:  # a new roll-out: its references as one array
-            try:
-                self._reference_rows = np.array([references[name] for name in self._follow_names], dtype=float)
-            except KeyError as err:
-                raise BenchError(
-                    f"controller: unknown reference {err.args[0]!r} (known: {sorted(references)})"
-                ) from None
-            self._follows[:, 2] = np.arange(len(self._follow_names))
-            self._references = references
+        self._follow(references)
         targets, rows, gather, bounds = self._fused
         control_rows(k, self._reference_rows, self._follows, targets, rows, gather, bounds)
+
+    def _follow(self, references: Mapping[str, np.ndarray]) -> None:
+        """The followed references as one array (task rows of ``_follows``), once per roll-out."""
+        if references is self._references:
+            return
+        try:
+            self._reference_rows = np.array([references[name] for name in self._follow_names], dtype=float)
+        except KeyError as err:
+            raise BenchError(f"controller: unknown reference {err.args[0]!r} (known: {sorted(references)})") from None
+        self._follows[:, 2] = np.arange(len(self._follow_names))
+        self._references = references
 
 
 class WeightedController(StackController):
@@ -397,6 +477,43 @@ def control_rows(k, references, follows, targets, rows, gather, bounds):
     task_rows(*rows)
     gather_rows(*gather)
     joint_bounds(*bounds)
+
+
+@njit(cache=True)
+def control_step(k, references, follows, targets, rows, gather, bounds, levels, model, data, qpos, dt, velocity):
+    """A whole control step in one compiled call: `control_rows`, the cascade's levels
+    (`run_levels(*levels)`, its QPs included with DAQP's C entry point) and, if they are all
+    done, the kinematic copy moved by their x (`bench.controller.mujoco_c.integrate`: mink's
+    update through MuJoCo's C functions). Returns run_levels' state: anything but DONE is
+    the cascade's to resume, and the copy is then still where it was."""
+    control_rows(k, references, follows, targets, rows, gather, bounds)
+    state = run_levels(*levels)
+    if state.status == DONE:
+        mujoco_c.integrate(model, data, qpos, state.x, dt, velocity)
+    return state
+
+
+@njit(cache=True)
+def control_steps(k0, k1, out, joint_qpos, references, follows, targets, rows, gather, bounds, levels, model, data,
+                  qpos, dt, velocity):
+    """Control periods k0..k1-1 (k1 > k0) in one compiled call, each a `control_step` toward the
+    references at instant k + 1, its joint references (rad, qpos at `joint_qpos`) into
+    ``out[k - k0]``. Why: called from Python, a step pays numba's unboxing of its ~70 arguments and
+    boxing of the cascade's state, about as much as its rows and update cost. Stops at the
+    first period whose levels are not all done (the cascade's to resume; the copy not moved):
+    returns (that period, its state), or (k1, the last period's state)."""
+    k = k0
+    state = control_step(k + 1, references, follows, targets, rows, gather, bounds, levels, model, data, qpos, dt,
+                         velocity)
+    while state.status == DONE:
+        for i in range(joint_qpos.size):
+            out[k - k0, i] = qpos[joint_qpos[i]]
+        k += 1
+        if k == k1:
+            break
+        state = control_step(k + 1, references, follows, targets, rows, gather, bounds, levels, model, data, qpos,
+                             dt, velocity)
+    return k, state
 
 
 @njit(cache=True)
