@@ -7,6 +7,15 @@ over each control period (Eq. 13's tau_i per step). The box (`robot.payload_mass
 between the palms) is added at the first control instant at which both measured palm points
 are in the grasp region (Eqs. 15–16).
 
+Schedule: the controller never reads the physics (it integrates its own kinematic copy, see
+`bench.controller.controller`), so its joint references are computed `controller_block` control
+periods ahead of the physics, block by block (the controller's `plan`), and played period by
+period. The record is the same, bit for bit, for any block size (tested): only the order of the
+work changes. Why: the strict controller runs a block's steps in one compiled call, where a call
+per step pays, each time, about as much to hand its arguments over as its rows and update cost
+(docs/performance.md, 24 Dec). A roll-out that stops early wastes at most one block's steps,
+which are left out of the record.
+
 Early stop (`EarlyStop`): a roll-out whose root has tilted past `tilt` or sunk below
 `root_height` — both beyond the standing constraints' limits, whose margins are running
 maxima — is infeasible whatever follows, and is ended there (a fall: at ~1 rad the robot is
@@ -82,6 +91,9 @@ class Record:
     n_simulated: int | None = None  # control periods actually simulated (None: all of them)
 
 
+CONTROLLER_BLOCK = 10  # control periods the controller runs ahead of the physics (see the module docstring)
+
+
 class Rollout:
     """Owns a robot's physics data and a controller; `run(references)` plays one episode.
 
@@ -90,10 +102,15 @@ class Rollout:
         controller: a bound `StackController` (any backend).
         region: the grasp region and return height.
         early_stop: when to end a fallen roll-out (None: always play it to the end).
+        controller_block: control periods whose joint references are computed at a time, ahead
+            of their physics (>= 1; the record does not depend on it).
     """
 
     def __init__(self, robot: Robot, controller: StackController, region: GraspRegion,
-                 early_stop: EarlyStop | None = None):
+                 early_stop: EarlyStop | None = None, controller_block: int = CONTROLLER_BLOCK):
+        if int(controller_block) < 1:
+            raise BenchError(f"rollout: controller_block must be >= 1 control period, got {controller_block}")
+        self.controller_block = int(controller_block)
         self.robot = robot
         self.early_stop = early_stop
         self.model = robot.model
@@ -109,7 +126,7 @@ class Rollout:
         self.payload_ids = [self.model.body(b).id for b in robot.payload_bodies]
         self.palm_ids = np.array([self.model.site(robot.sites[r]).id for r in ("l_hand", "r_hand")])
         self.root_id = self.model.body(robot.root).id
-        self.joint_qpos = robot.qpos_adr
+        self.joint_qpos = np.asarray(robot.qpos_adr, dtype=np.intp)  # intp: NumPy's fastest index type
         # MuJoCo's own divergence checks (NaN, inf or |x| > 1e10 in qpos, qvel, qacc) count a
         # warning and reset the data, so after mj_step only the counters tell; the wrappers
         # are live views of MjData's (mj_resetData zeroes them).
@@ -128,7 +145,8 @@ class Rollout:
             commands: Callable[[int], np.ndarray] | None = None) -> Record:
         """Play the references (name -> values at the T+1 control instants). `commands(k)`
         gives the joint references (rad) for control period k; by default the controller's
-        step toward the references at instant k + 1 (`bench.perf` replays recorded ones)."""
+        step toward the references at instant k + 1 (`bench.perf` replays recorded ones). Either
+        is asked `controller_block` periods ahead of the physics (see the module docstring)."""
         m, d = self.model, self.data
         lengths = {len(v) for v in references.values()}
         if len(lengths) != 1:
@@ -139,8 +157,8 @@ class Rollout:
         m.body_mass[self.payload_ids] = 0.0
         d.qpos[:] = self.robot.qpos0
         mujoco.mj_forward(m, d)
-        q_ref = self.controller.reset(self.robot.qpos0)
-        fallbacks = self.controller.qp_fallbacks
+        self.controller.reset(self.robot.qpos0)
+        fallback_counts = np.full(n_steps + 1, self.controller.qp_fallbacks)  # [j + 1]: after step j (_plan)
 
         nj = len(self.robot.joints)
         root_pos = np.zeros((n, 3))
@@ -164,25 +182,30 @@ class Rollout:
         # attribute lookup and an array object per measured series and control step.
         root_xpos, root_xmat, whole_com = d.xpos[self.root_id], d.xmat[self.root_id], d.subtree_com[1]
         site_xpos, qpos = d.site_xpos, d.qpos
+        palm_ids, joint_qpos = self.palm_ids, self.joint_qpos
 
         def measure(k: int) -> None:
             root_pos[k] = root_xpos
             tilt[k] = math.acos(min(1.0, max(-1.0, float(root_xmat[8]))))
             com[k] = whole_com
-            np.take(site_xpos, self.palm_ids, axis=0, out=palms[k])
-            np.take(qpos, self.joint_qpos, out=joint_pos[k])
+            site_xpos.take(palm_ids, axis=0, out=palms[k])
+            joint_pos[k] = qpos[joint_qpos]
             payload[k] = carried
 
         measure(0)
         k_done = 0
+        planned, plan_failure = 0, None  # ctrl[:planned] computed; why the step at `planned` failed
+        played = 0  # control periods whose physics ran: their references are the record's ctrl
+        steps_used = 0  # controller steps the episode used: those played, and one that failed
         for k in range(n_steps):
-            try:
-                q_ref = self.controller.step(references, k + 1) if commands is None else commands(k)
-            except BenchError as err:
-                failure = f"controller failed at t = {k * self.controller.dt:.2f} s: {err}"
+            if k == planned and plan_failure is None:
+                planned, plan_failure = self._plan(references, commands, ctrl, fallback_counts, k,
+                                                   min(k + self.controller_block, n_steps))
+            if k == planned:  # the controller failed at this step
+                failure, steps_used = plan_failure, k + 1
                 break
-            d.ctrl[:] = q_ref
-            ctrl[k] = q_ref
+            played = steps_used = k + 1
+            d.ctrl[:] = ctrl[k]
             self.physics_period(sensor_sums[k])
             if bad_qpos.number or bad_qvel.number or bad_qacc.number:
                 failure = f"physics diverged at t = {(k + 1) * self.controller.dt:.2f} s"
@@ -208,11 +231,30 @@ class Rollout:
             # the most the motors could spend (a falling robot's last torques can be small: its
             # feet leave the floor, and charging those made a fall look 4x cheaper than a lift).
             torque[k_done:] = self.robot.effort_limit
+        ctrl[played:] = 0.0  # planned ahead, never played
         times = np.arange(n) * self.controller.dt
-        fallbacks = self.controller.qp_fallbacks - fallbacks
+        fallbacks = int(fallback_counts[steps_used] - fallback_counts[0])
         return Record(times, {k: np.asarray(v) for k, v in references.items()}, root_pos, tilt, com, palms,
                       torque, limit_torque, joint_pos, ctrl, payload, grasp_step, failure,
                       info={"qp_fallbacks": fallbacks} if fallbacks else {}, stopped=stopped, n_simulated=k_done)
+
+    def _plan(self, references: Mapping[str, np.ndarray], commands: Callable[[int], np.ndarray] | None,
+              ctrl: np.ndarray, fallbacks: np.ndarray, start: int, stop: int) -> tuple[int, str | None]:
+        """The joint references of control periods start..stop-1 into ``ctrl`` (the controller's
+        `plan`, or `commands`), and the controller's fallback count after each step into
+        ``fallbacks[j + 1]``. Returns (the first period not planned, and why, if a step failed)."""
+        if commands is None:
+            j, err = self.controller.plan(references, start, stop, ctrl[start:stop], fallbacks[start + 1:stop + 1])
+        else:
+            fallbacks[start + 1:stop + 1] = self.controller.qp_fallbacks
+            j, err = start, None
+            while j < stop and err is None:
+                try:
+                    ctrl[j] = commands(j)
+                    j += 1
+                except BenchError as error:
+                    err = error
+        return j, None if err is None else f"controller failed at t = {j * self.controller.dt:.2f} s: {err}"
 
     def physics_period(self, period_sum: np.ndarray) -> None:
         """One control period of physics: `substeps` MuJoCo steps, the sensors summed into
@@ -234,4 +276,8 @@ class Rollout:
 
     def _in_grasp_region(self, palms: np.ndarray) -> bool:
         """Both palm points (rows of `palms`, m, world frame) in the grasp region (Eqs. 15–16)."""
-        return all(p[0] > self.region.x_min and p[2] < self.region.z_max for p in palms)
+        x_min, z_max = self.region.x_min, self.region.z_max
+        for i in range(len(palms)):  # element by element: a generator over rows costs more than the test
+            if not (palms[i, 0] > x_min and palms[i, 2] < z_max):
+                return False
+        return True

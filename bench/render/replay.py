@@ -8,9 +8,9 @@ and refuses when its F differs from the stored one by more than the grid's own t
 (`bench.table2.worker.F_MISMATCH_RTOL`): then the code or the packages changed since the run,
 and a video would show another motion than the one measured.
 
-The roll-out's MuJoCo state is read at each control instant through a thin wrapper around the
-controller (`_StateTap`), which copies ``qpos`` before every control step: the roll-out itself
-(`bench.rollout.Rollout.run`) is the one that produced the run's F, untouched.
+The roll-out's MuJoCo state is read at each control instant through a thin wrapper around its
+physics period (`_StateTap`), which copies ``qpos`` before every period's physics: the roll-out
+itself (`bench.rollout.Rollout.run`) is the one that produced the run's F, untouched.
 """
 
 from __future__ import annotations
@@ -101,24 +101,23 @@ def load_run(run_dir: Path | str) -> Run:
 
 
 class _StateTap:
-    """The controller, seen by the roll-out, with a copy of the physics state taken before each
-    control step (the state at control instant k when the step towards k + 1 is asked)."""
+    """The physics state at each control instant k, copied as the roll-out starts period k's
+    physics (the state that period starts from), while attached to a `bench.rollout.Rollout`
+    (its `physics_period` wrapped on the instance; `detach` restores it)."""
 
-    def __init__(self, controller: Any, data: Any) -> None:
-        self._controller = controller
-        self._data = data
+    def __init__(self, rollout: Any) -> None:
         self.states: list[np.ndarray] = []
+        self._rollout = rollout
+        period, qpos = rollout.physics_period, rollout.data.qpos
 
-    def reset(self, qpos: np.ndarray) -> Any:
-        self.states = []
-        return self._controller.reset(qpos)
+        def tapped(period_sum: np.ndarray) -> None:
+            self.states.append(qpos.copy())
+            period(period_sum)
 
-    def step(self, references: Any, k: int) -> Any:
-        self.states.append(self._data.qpos.copy())
-        return self._controller.step(references, k)
+        rollout.physics_period = tapped
 
-    def __getattr__(self, name: str) -> Any:  # dt, timings, qp_fallbacks, ...: the controller's own
-        return getattr(self._controller, name)
+    def detach(self) -> None:
+        del self._rollout.physics_period
 
 
 def replay(run: Run, which: str) -> Replay:
@@ -139,12 +138,11 @@ def replay(run: Run, which: str) -> Replay:
                          "nothing to check a re-simulation against")
     x = np.asarray(run.result[key_x], dtype=float)
     rollout = run.problem.rollout
-    tap = _StateTap(rollout.controller, rollout.data)
-    rollout.controller = tap
+    tap = _StateTap(rollout)
     try:
         outcome = run.problem.simulate(x)
     finally:
-        rollout.controller = tap._controller
+        tap.detach()
     f = float(outcome.evaluation.f)
     if not math.isclose(f, float(stored), rel_tol=F_MISMATCH_RTOL):
         raise BenchError(f"{run.path / RESULT}: re-simulated {key_f} = {f:.10g}, stored {float(stored):.10g} "

@@ -179,3 +179,60 @@ def test_held_joints_never_move_in_the_controller(problem_r1, start):
     joints = list(problem_r1.robot.joints)
     wrists = [joints.index(j) for j in joints if "wrist" in j]
     np.testing.assert_array_equal(start.record.ctrl[:, wrists], start.record.ctrl[:1, wrists].repeat(len(start.record.ctrl), 0))
+
+
+def _same_record(a, b) -> None:
+    from dataclasses import fields
+
+    for f in fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray):
+            np.testing.assert_array_equal(x, y, err_msg=f.name)
+        elif isinstance(x, dict) and f.name == "references":
+            assert x.keys() == y.keys() and all(np.array_equal(x[k], y[k]) for k in x)
+        else:
+            assert x == y, f.name
+
+
+@pytest.mark.parametrize("case", ["complete", "fall", "controller failure", "fallbacks", "fallbacks, fall",
+                                  "physics diverged"])
+def test_the_record_does_not_depend_on_how_far_the_controller_runs_ahead(case, dive, tmp_path, monkeypatch):
+    """The controller's references are computed a block of control periods ahead of the physics
+    (it never reads the physics): block sizes 1 (period by period), 4 and the whole episode give
+    the same record and evaluation, bit for bit, also where the roll-out stops early (a fall,
+    a controller failure, diverged physics), where planned steps are never played, and with
+    levels re-solved by the fallback (counted up to the step the episode stopped at)."""
+    from bench.config import load_config
+    from bench.pipeline import build
+
+    monkeypatch.chdir(tmp_path)  # MuJoCo logs a divergence's warning to ./MUJOCO_LOG.TXT
+    extra = {"controller failure": ["solver=clarabel", "controller.fallback=null"],
+             "fallbacks": ["solver=clarabel"], "fallbacks, fall": ["solver=clarabel"]}.get(case, [])
+    problem = build(load_config(["init=r1", *extra]))[0]
+    if case == "physics diverged":
+        problem.rollout.model.opt.gravity[2] = -1e12
+    x = dive if case.endswith("fall") else problem.x0
+    outcomes = []
+    for block in (1, 4, 10_000):
+        problem.rollout.controller_block = block
+        outcomes.append(problem.simulate(x))
+    rec = outcomes[0].record
+    expect = {"complete": rec.failure is None and rec.stopped is None and rec.n_simulated == len(rec.torque),
+              "fall": rec.stopped is not None and rec.n_simulated < len(rec.torque),
+              "controller failure": rec.failure is not None and "controller failed" in rec.failure,
+              "fallbacks": rec.failure is None and rec.info.get("qp_fallbacks", 0) > 0,
+              "fallbacks, fall": rec.stopped is not None and rec.info.get("qp_fallbacks", 0) > 0,
+              "physics diverged": rec.failure is not None and "physics diverged" in rec.failure}
+    assert expect[case], (rec.failure, rec.stopped, rec.n_simulated, rec.info)
+    for other in outcomes[1:]:
+        _same_record(rec, other.record)
+        assert repr(other.evaluation) == repr(outcomes[0].evaluation)
+
+
+def test_a_controller_block_below_one_is_refused(problem_r1):
+    from bench.errors import BenchError
+    from bench.rollout import Rollout
+
+    ro = problem_r1.rollout
+    with pytest.raises(BenchError, match="controller_block must be >= 1"):
+        Rollout(ro.robot, ro.controller, ro.region, ro.early_stop, controller_block=0)
