@@ -14,9 +14,8 @@ The structs below mirror daqp 0.11.0's C headers (csrc/include/types.h: `DAQPPro
 only valid for the version it was read from: with any other installed daqp, `entry()` returns
 None and callers keep the Python path (`daqp.solve`).
 
-numba's cache keys a compiled function on its own file only: after editing `solve_ranged`
-here, touch `bench/controller/cascade_kernels.py` (whose cached `run_levels` calls it) or delete
-its ``__pycache__/*.nbi``, or the old machine code is loaded.
+numba's cache of the compiled callers (`run_levels`, `control_step`) follows edits here
+(`bench.numba_cache`, run as `bench.controller` is imported).
 """
 
 from __future__ import annotations

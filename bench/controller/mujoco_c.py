@@ -20,9 +20,8 @@ Where anything is missing (no ``libmujoco`` file, no ``_address``, or a model wi
 constraints, for which mink also calls ``mj_makeConstraint``), `available` is False and the
 controller keeps the Python calls.
 
-numba's cache keys a compiled function on its own file only: after editing `integrate` here
-(or `run_levels`), touch `bench/controller/controller.py` (whose cached `control_step` and
-`control_steps` call them) or delete its ``__pycache__/*.nbi``, or the old machine code is loaded.
+numba's cache of the compiled callers (`run_levels`, `control_step`) follows edits here
+(`bench.numba_cache`, run as `bench.controller` is imported).
 """
 
 from __future__ import annotations
