@@ -88,6 +88,10 @@ FALLBACK = "fallback"
 ACTIVE_SET = "active-set"
 SKIPPED = "skipped"
 _PATHS = {SKIPPED_LEVEL: SKIPPED, CLOSED_FORM_LEVEL: CLOSED_FORM, QP_LEVEL: QP}  # run_levels' codes
+# run_levels' arguments (`Cascade.kernel_arguments`): the levels (A, b, edges), where to start
+# (k, x, N, first) from _START, a pending level's QP solution (B, d, u, rank), the rows from _ROWS,
+# then the settings.
+_START, _ROWS = 3, 11
 
 __all__ = ["Cascade", "QPError", "Rows", "Start", "one_sided", "weighted_sum"]
 
@@ -277,9 +281,10 @@ class Cascade:
             if k == n_levels - 1:  # the last level: nothing below needs its free directions
                 self._paths = paths
                 return advance(state.x, state.B, state.d, u, state.B.shape[1])[0]
-            # On from the next level, this one's QP solution pending (advanced first); args[11:],
-            # the rows and the settings, unchanged.
-            args = (*args[:3], k + 1, state.x, state.N, state.first, state.B, state.d, u, state.rank, *args[11:])
+            # On from the next level, this one's QP solution pending (advanced first); the levels,
+            # the rows and the settings unchanged.
+            args = (*args[:_START], k + 1, state.x, state.N, state.first, state.B, state.d, u, state.rank,
+                    *args[_ROWS:])
             state = run_levels(*args)
             paths.append(state.codes)
         self._paths = paths

@@ -503,17 +503,16 @@ def control_steps(k0, k1, out, joint_qpos, references, follows, targets, rows, g
     first period whose levels are not all done (the cascade's to resume; the copy not moved):
     returns (that period, its state), or (k1, the last period's state)."""
     k = k0
-    state = control_step(k + 1, references, follows, targets, rows, gather, bounds, levels, model, data, qpos, dt,
-                         velocity)
-    while state.status == DONE:
+    while True:
+        state = control_step(k + 1, references, follows, targets, rows, gather, bounds, levels, model, data, qpos,
+                             dt, velocity)
+        if state.status != DONE:
+            return k, state
         for i in range(joint_qpos.size):
             out[k - k0, i] = qpos[joint_qpos[i]]
         k += 1
         if k == k1:
-            break
-        state = control_step(k + 1, references, follows, targets, rows, gather, bounds, levels, model, data, qpos,
-                             dt, velocity)
-    return k, state
+            return k, state
 
 
 @njit(cache=True)
