@@ -15,6 +15,7 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from omegaconf.errors import OmegaConfBaseException
 
@@ -22,16 +23,20 @@ from bench import numerics
 from bench.errors import BenchError
 from bench.table2.settings import PROJECT_DIR, Settings, load_settings
 
+if TYPE_CHECKING:  # annotations only: the pipeline imports its modules where it runs them
+    import pandas as pd
+
+    from bench.table2.reference import Reference
+    from bench.table2.store import RunStore
+
 EXIT_INPUT, EXIT_GRID, EXIT_INTERRUPTED = 2, 1, 130
 
 
 def run(settings: Settings) -> dict:
     """The whole pipeline for composed settings; returns what was written."""
-    from bench.table2.aggregate import Histories, compare, runs_frame, write_comparison, write_parquets, write_tables
-    from bench.table2.figures import comparison_figures, make_figures
+    from bench.table2.aggregate import runs_frame
     from bench.table2.grid import plan
-    from bench.table2.reference import for_grid, version_warning
-    from bench.table2.report import write_report
+    from bench.table2.reference import for_grid
     from bench.table2.runner import exit_with_parent, run_grid
     from bench.table2.store import RunStore
     from bench.table2.version import code_version, git_state, package_versions
@@ -54,6 +59,21 @@ def run(settings: Settings) -> dict:
                    "kernels": numerics.state()}
     rows = run_grid(specs, store, cfg.parallel, out, environment)
     df = runs_frame(rows, {s.key: s.perturbation for s in specs})
+    return write_outputs(settings, df, store, code, reference, packages, git, t0)
+
+
+def write_outputs(settings: Settings, df: pd.DataFrame, store: RunStore, code: str, reference: Reference | None = None,
+                  packages: dict | None = None, git: dict | None = None, t0: float | None = None) -> dict:
+    """Everything a grid writes from its runs frame `df` (whatever failed, even no row at all):
+    runs.csv, the tables, parquets, comparison, figures, report.md; returns what was written.
+    `reference`, `packages` and `git` make report.md's version warning; `t0` times the summary."""
+    from bench.table2.aggregate import Histories, compare, write_comparison, write_parquets, write_tables
+    from bench.table2.figures import comparison_figures, make_figures
+    from bench.table2.reference import version_warning
+    from bench.table2.report import write_report
+
+    cfg, out = settings.grid, settings.out
+    t0 = time.perf_counter() if t0 is None else t0
     inits = [str(i) for i in cfg.grid.inits]
     optimizers = [str(o) for o in cfg.grid.optimizers]
     table = write_tables(df, out, inits, optimizers, cfg.table)
@@ -65,7 +85,7 @@ def run(settings: Settings) -> dict:
     across = comparison_figures(comparison, out, cfg.figures, cfg.table)  # Figs. 10-11
     figures.written += across.written
     figures.notes += across.notes
-    warning = version_warning(reference, code, packages, git) if reference else None
+    warning = version_warning(reference, code, packages or {}, git) if reference else None
     write_report(out, df, table, store, cfg, figures.notes, PROJECT_DIR, comparison=comparison, warning=warning)
     if warning:
         print(f"table2: note: {warning.replace('**', '').lstrip('> ')}", file=sys.stderr)

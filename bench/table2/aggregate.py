@@ -56,7 +56,7 @@ def runs_frame(rows: Iterable[dict], perturbations: Mapping[str, int] | None = N
     for col in BOOL_COLUMNS:
         df[col] = df[col].map(
             lambda v: bool(v) if v is not None and not (isinstance(v, float) and math.isnan(v)) else False
-        )
+        ).astype(bool)  # bool even without a row: an empty object mask would select columns, not rows
     for col in ("F_initial", "F_best", "improvement", "wall_s"):
         df[col] = pd.to_numeric(df[col], errors="coerce").astype(float)
     for col in ("seed", "budget", "n_evaluations"):

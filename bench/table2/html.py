@@ -34,10 +34,11 @@ import math
 import re
 import sys
 import time
+import urllib.parse
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 import pandas as pd
@@ -47,6 +48,9 @@ from bench.atomic import atomic_write_text
 from bench.errors import BenchError, asks_for_help
 from bench.table2.aggregate import FAILED, PERCENT, read_runs_csv, table2_frame
 from bench.table2.store import RunStore
+
+if TYPE_CHECKING:  # the annotation only: index_page imports report where it needs it, as before
+    from bench.table2.report import FailedRun
 
 INDEX = "index.html"
 PAGES = "html"
@@ -446,24 +450,42 @@ def _video_cell(v: Video | None, size: Sequence[int]) -> str:
             f'{size[0]}px"></video><br>{_esc(v.caption)}{link}{note}</td>')
 
 
+def failed_table(failed: Sequence[FailedRun], n_runs: int) -> str:
+    """index.html's "Failed runs" (`bench.table2.report.failed_runs`): each run, the first line
+    of its reason escaped (a plugin's message is shown as text, never as markup), a link to its
+    run.log; "" without failures."""
+    if not failed:
+        return ""
+    rows = "".join(
+        f"<tr><td>{_esc(f.label)}</td><td><code>{_esc(f.reason) or '—'}</code></td><td>"
+        + (f'<a href="{_esc(urllib.parse.quote(f.log))}">run.log</a>' if f.log else "none") + "</td></tr>"
+        for f in failed)
+    return (f'<h2 id="failed">Failed runs</h2><p>{len(failed)} of {n_runs} runs failed; the next launch of this grid '
+            "retries only them. A reason is the first line of what the run raised or what ended its process; its "
+            "run.log has the rest.</p><table><tr><th>run</th><th>reason</th><th>log</th></tr>" + rows + "</table>")
+
+
 def index_page(ctx: Context, cells: dict[tuple[str, str], Video], notes: Sequence[str], pages: set[str]) -> str:
     """The HTML of index.html."""
-    from bench.table2.report import side_by_side
+    from bench.table2.report import failed_runs, side_by_side
     from bench.table2.settings import PROJECT_DIR
 
     df = ctx.runs
     size = list(ctx.render.html.size)
     table = table2_frame(df, ctx.inits, ctx.optimizers, list(ctx.grid.table.quantiles))
     paper = cast(DictConfig, OmegaConf.load(PROJECT_DIR / str(ctx.grid.report.paper)))
-    failed = int((df["status"] == FAILED).sum())
+    failed = failed_runs(df, ctx.store, ctx.out)
+    n_failed = f'<a href="#failed">{len(failed)} failed</a>' if failed else "0 failed"
     body = ["<h1>Table II of Gomes et al.: this grid beside the paper</h1>",
             f"<p>Generated {time.strftime('%Y-%m-%d %H:%M')} from {_esc(ctx.out.name)}/runs.csv: {len(df)} runs "
-            f"({failed} failed), {int(df['n_evaluations'].sum())} roll-outs; sets {_esc(', '.join(ctx.inits))}; "
+            f"({n_failed}), {int(df['n_evaluations'].sum())} roll-outs; sets {_esc(', '.join(ctx.inits))}; "
             f"optimizers {_esc(', '.join(ctx.name(o) for o in ctx.optimizers))}. "
             + " · ".join(f'<a href="{n}">{n}</a>' for n in LINKS if (ctx.out / n).is_file()) + "</p>",
             "<h2>Table II side by side</h2><p>F* and I in %; several runs: median (q1 – q3). \"/\": start infeasible; "
             "\"//\": the optimizer cannot start.</p>",
             markdown_table(side_by_side(table, paper, ctx.optimizers, ctx.grid.table.names))]
+    if failed:
+        body.append(failed_table(failed, len(df)))
     columns = [START] + [f"{o}:{w}" for o in ctx.optimizers for w in (BEST, MEDIAN)]
     body.append("<h2>Videos</h2><p>Each video re-simulates stored weights (its F equals the run's) and films the "
                 "iCub from the robot's right. Phases: reach, grasp (from both palms in the grasp region, the blue "

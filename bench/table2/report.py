@@ -9,8 +9,11 @@ never as tuned matches.
 from __future__ import annotations
 
 import math
+import os
+import re
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 from typing import Any, cast
@@ -22,6 +25,8 @@ from omegaconf import DictConfig, OmegaConf
 from bench.atomic import atomic_write_text
 from bench.table2.aggregate import DOUBLE_SLASH, FAILED, INFEASIBLE_START, PERCENT, SLASH, runs_per_set
 from bench.table2.figures import best_so_far
+from bench.table2.grid import RunSpec
+from bench.table2.store import FAILED as FAILED_DIR
 from bench.table2.store import RunStore
 
 CONVERGED = 0.95  # a run has converged once it holds this fraction of its final improvement
@@ -95,9 +100,22 @@ def _feasible_sets(table: pd.DataFrame) -> tuple[list[str], list[str]]:
             [r["init"] for _, r in known.iterrows() if not r["feasible_initial"]])
 
 
+def _unknown_starts(table: pd.DataFrame) -> list[str]:
+    """The sets whose start is unknown: no run of theirs finished (every one failed)."""
+    return [str(i) for i in table[~table["start_known"]]["init"]] if len(table) else []
+
+
+def _absent(df: pd.DataFrame, init: str) -> str:
+    """Why a set has no finished run: not in the grid, or every run on it failed."""
+    if (df["init"] == init).any():
+        return f"every run on {init} failed (see Failed runs)"
+    return f"{init} is not in this grid"
+
+
 def claim_feasibility(table: pd.DataFrame, paper: DictConfig, store: RunStore, df: pd.DataFrame) -> list[str]:
     rows = cast(dict[str, Any], OmegaConf.to_container(paper.rows))
     ours_ok, ours_bad = _feasible_sets(table)
+    unknown = _unknown_starts(table)
     paper_ok = [i for i in table["init"] if i in rows and rows[i]["F_initial"] is not None]
     paper_bad = [i for i in table["init"] if i in rows and rows[i]["F_initial"] is None]
     known = set(ours_ok) | set(ours_bad)
@@ -106,7 +124,8 @@ def claim_feasibility(table: pd.DataFrame, paper: DictConfig, store: RunStore, d
     out = ["### 1. Feasibility of the starts", "",
            f"- Paper (the sets of this grid): feasible {', '.join(paper_ok) or 'none'}; "
            f"infeasible {', '.join(paper_bad) or 'none'}.",
-           f"- Ours: feasible {', '.join(ours_ok) or 'none'}; infeasible {', '.join(ours_bad) or 'none'}.",
+           f"- Ours: feasible {', '.join(ours_ok) or 'none'}; infeasible {', '.join(ours_bad) or 'none'}"
+           + (f"; unknown (no run of theirs finished): {', '.join(unknown)}." if unknown else "."),
            f"- Agreement on {len(agree)} of {len(agree) + len(differ)} sets"
            + (f"; different: {', '.join(differ)}." if differ else ".")]
     margins = _start_margins(df, store)
@@ -133,14 +152,15 @@ START_PHYSICS = {"torso_pitch_max_deg": "torso max (deg)", "knee_flexion_at_gras
 
 def _start_margins(df: pd.DataFrame, store: RunStore) -> pd.DataFrame:
     """Per set: the start's feasibility, margins and (where result.json has them) how it reaches
-    the box (`bench.diagnostics`)."""
+    the box (`bench.diagnostics`). Columns ``set`` and ``feasible`` even without a row (every
+    run failed), so that callers can index it."""
     rows = []
     for init, runs in df[df["status"] != FAILED].groupby("init", sort=False):
         res = store.result(runs["key"].iloc[0])
         physics = {label: res[key] for key, label in START_PHYSICS.items() if res.get(key) is not None}
         rows.append({"set": init, "feasible": bool(res["feasible_initial"]), **res.get("constraints_initial", {}),
                      **physics})
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows) if rows else pd.DataFrame(columns=["set", "feasible"])
 
 
 def _span(values: Sequence[float], fmt: str = ".1f", unit: str = "") -> str:
@@ -283,13 +303,17 @@ def _ags_from_any_start(df: pd.DataFrame, store: RunStore) -> list[str]:
 
 
 def claim_infeasible(table: pd.DataFrame, df: pd.DataFrame, paper: DictConfig, store: RunStore) -> list[str]:
-    _, ours_bad = _feasible_sets(table)
+    ours_ok, ours_bad = _feasible_sets(table)
     out = ["### From infeasible starts", "",
            "- Paper: AGS and COBYLA found feasible points from all six infeasible starts (s1–s5, sall), COBYLA "
            "with a worse F* than AGS on each; CCMA-ES cannot start (\"//\")."]
     if not ours_bad:
-        out.append("- Ours: no start of this grid is infeasible, so the claim cannot be checked on this task "
-                   "(see 1.); CCMA-ES ran from every start.")
+        unknown = _unknown_starts(table)
+        if not ours_ok:
+            return out + ["- Ours: no start of this grid is known (no run finished).", ""]
+        out.append("- Ours: no start of this grid is infeasible"
+                   + (f" (unknown: {', '.join(unknown)}, no run of theirs finished)" if unknown else "")
+                   + ", so the claim cannot be checked on this task (see 1.); CCMA-ES ran from every start.")
         return out + _ags_from_any_start(df, store) + [""]
     found = {}
     for opt in dict.fromkeys(df["optimizer"]):
@@ -315,7 +339,7 @@ def claim_convergence(df: pd.DataFrame, store: RunStore, init: str) -> list[str]
     runs = df[(df["init"] == init) & (df["status"] != FAILED)]
     out = ["### Convergence (Fig. 5)", "", "- Paper: on r2, COBYLA and CCMA-ES converge much earlier than AGS."]
     if runs.empty:
-        return out + [f"- Ours: {init} is not in this grid.", ""]
+        return out + [f"- Ours: {_absent(df, init)}.", ""]
     parts, lates = [], []
     for opt in dict.fromkeys(runs["optimizer"]):
         counts, late = [], []
@@ -352,7 +376,7 @@ def claim_torques(df: pd.DataFrame, store: RunStore, fig_cfg: DictConfig) -> lis
            "- Paper: the optimized movements lower the torques at every high-priority joint (hips, torso, shoulders)."]
     runs = df[(df["init"] == init) & (df["status"] != FAILED)]
     if runs.empty:
-        return out + [f"- Ours: {init} is not in this grid.", ""]
+        return out + [f"- Ours: {_absent(df, init)}.", ""]
     initial = pd.read_csv(store.run_dir(runs["key"].iloc[0]) / "trajectory.csv.gz")
     joints = [j for names in fig_cfg.torque_joints.values() for j in names]
     rms0 = {j: float(np.sqrt(np.nanmean(initial[f"tau_{j}"] ** 2))) for j in joints}
@@ -490,12 +514,13 @@ def previous_grid(df: pd.DataFrame, store: RunStore, grid: DictConfig, project: 
     old = _set_summary(runs_frame(pd.read_csv(path).where(lambda f: f.notna(), None).to_dict("records")))
     new = _set_summary(df)
     a, b = str(prev_cfg.label), str(prev_cfg.label_now)
-    margins = _start_margins(df, store).set_index("set") if len(df) else pd.DataFrame()
+    margins = _start_margins(df, store).set_index("set")
     out = [f"## {a} → {b}", "",
            f"This grid ({b}) beside the earlier one ({a}, `{prev_cfg.runs}`), per initial set. COBYLA: I from a "
            "feasible start, F* from an infeasible one; CCMA-ES: median I, '//' where it cannot start.", ""]
     header = f"| set | feasible {a} → {b} | F_initial {a} → {b} | COBYLA {a} → {b} | CCMA-ES {a} → {b} |"
-    out += [header, "|---|---|---|---|---|"]
+    out += [header, "|---|---|---|---|---|"] if len(new) else ["- No set of this grid has a finished run (see Failed "
+                                                              "runs): nothing to set beside it."]
     for init in [i for i in new.index if i in old.index] + [i for i in new.index if i not in old.index]:
         o = old.loc[init] if init in old.index else None
         n = new.loc[init]
@@ -532,13 +557,16 @@ def write_report(out: Path, df: pd.DataFrame, table: pd.DataFrame, store: RunSto
         f"code version {', '.join(sorted(set(_codes(df, store)))) or '?'}"
         f"{'; QUICK preset' if bool(grid.quick) else ''}.",
         f"Grid: sets {', '.join(map(str, grid.grid.inits))}; " + ", ".join(
-            f"{o} K = {'/'.join(map(str, sorted(set(df[df['optimizer'] == o]['budget']))))} × "
+            f"{o} K = {'/'.join(map(str, sorted(set(df[df['optimizer'] == o]['budget'])))) or '?'} × "
             f"{runs_per_set(df, o)} run(s)" for o in optimizers) + ".", "",
         "## Table II side by side", "",
         "F* and I in %; several runs: median (q1 – q3). \"/\": start infeasible; \"//\": the optimizer cannot start. "
         "Our table alone, in the paper's layout: table2.md.", "",
         side_by_side(table, paper, optimizers, names),
     ]
+    if len(failed):  # said at the top too: a reader of the tables must know that cells are missing
+        lines[5:5] = [f"**{len(failed)} of {len(df)} runs failed**: see [Failed runs](#failed-runs) (the next "
+                      "launch of this grid retries only them).", ""]
     if warning:
         lines[2:2] = [warning, ""]
     if comparison is not None:
@@ -561,10 +589,72 @@ def write_report(out: Path, df: pd.DataFrame, table: pd.DataFrame, store: RunSto
     lines += compute_sessions(out)
     if notes:
         lines += ["## Figures not drawn", ""] + [f"- {n}" for n in notes] + [""]
-    if len(failed):
-        lines += ["## Failed runs", ""] + [f"- {r.optimizer}/{r.init}/s{r.seed}: {r.reason} "
-                                           f"(runs/.failed/{r.key}/run.log)" for r in failed.itertuples()] + [""]
+    lines += failed_section(failed_runs(df, store, out), len(df))
     atomic_write_text(out / "report.md", "\n".join(lines))
+
+
+@dataclass(frozen=True)
+class FailedRun:
+    """A failed run as report.md and index.html list it (plain text: each format escapes it).
+
+    Attributes:
+        label: ``optimizer/init/s<seed>`` (``/p<index>`` for a perturbed start), as the grid logs it.
+        reason: the first line of its reason ("" when none was recorded).
+        log: its run.log relative to the results folder, or None when the attempt left none.
+        key: the run's key.
+    """
+
+    label: str
+    reason: str
+    log: str | None
+    key: str
+
+
+def first_line(text: Any) -> str:
+    """The first line of `text`, stripped ("" for None, NaN or empty)."""
+    if text is None or (isinstance(text, float) and math.isnan(text)):
+        return ""
+    lines = str(text).strip().splitlines()
+    return lines[0].strip() if lines else ""
+
+
+def failed_runs(df: pd.DataFrame, store: RunStore, out: Path) -> list[FailedRun]:
+    """The failed runs of a runs frame, in its order, with their reason and log (the one source
+    of both pages' "Failed runs" tables)."""
+    rows = []
+    for r in df[df["status"] == FAILED].itertuples():
+        # the label as the grid printed it (RunSpec.label): the fields it does not read are left empty
+        label = RunSpec(str(r.optimizer), str(r.init), int(r.seed), int(r.budget), str(r.key), "", "",
+                        int(getattr(r, "perturbation", -1))).label
+        log = store.root / FAILED_DIR / str(r.key) / "run.log"
+        rows.append(FailedRun(label, first_line(r.reason), os.path.relpath(log, out) if log.is_file() else None,
+                              str(r.key)))
+    return rows
+
+
+def md_code(text: str) -> str:
+    """`text` (one line) as a Markdown code span that is safe in a pipe table: inert however it
+    is rendered (no HTML, no emphasis, no link), its ``|`` escaped for the table (GFM unescapes
+    it inside the span)."""
+    if not text:
+        return "—"
+    fence = "`" * (max((len(run) for run in re.findall(r"`+", text)), default=0) + 1)
+    pad = " " if text[0] in "` " or text[-1] in "` " else ""  # CommonMark strips one space each side
+    return f"{fence}{pad}{text.replace('|', chr(92) + '|')}{pad}{fence}"
+
+
+def failed_section(failed: Sequence[FailedRun], n_runs: int) -> list[str]:
+    """report.md's "Failed runs": each run, the first line of its reason as code (a plugin's
+    message is shown as text, never rendered), a link to its log; nothing without failures."""
+    if not failed:
+        return []
+    lines = ["## Failed runs", "",
+             f"{len(failed)} of {n_runs} runs failed; the next launch of this grid retries only them. A reason is "
+             "the first line of what the run raised or what ended its process; its run.log has the rest.", "",
+             "| run | reason | log |", "|---|---|---|"]
+    lines += [f"| {md_code(f.label)} | {md_code(f.reason)} | " + (f"[run.log]({f.log})" if f.log else "none") + " |"
+              for f in failed]
+    return lines + [""]
 
 
 def budget_use(df: pd.DataFrame, store: RunStore, names: DictConfig) -> list[str]:
