@@ -176,7 +176,9 @@ def run_grid(specs: Sequence[RunSpec], store: RunStore, parallel: DictConfig, ou
                 rows[s.key] = row_of(store.result(s.key), s.key)
         glog.info("grid: %d runs, %d cached, %d to do (%d stale attempts removed)",
                   len(specs), len(specs) - len(todo), len(todo), stale)
-        print(f"table2: {len(specs)} runs, {len(specs) - len(todo)} cached, {len(todo)} to do; "
+        # the bar's unit, said once: a run of budget K takes at most K + 1 roll-outs (its start, then K)
+        weight = f" (at most {sum(s.max_rollouts for s in todo)} roll-outs: each run's start + K)" if todo else ""
+        print(f"table2: {len(specs)} runs, {len(specs) - len(todo)} cached, {len(todo)} to do{weight}; "
               f"logs in {store.root}/<key>/run.log and {out / 'table2.log'}", file=sys.stderr, flush=True)
         if todo:
             note_session(out, "start", runs=len(specs), cached=len(specs) - len(todo), todo=len(todo),
@@ -231,7 +233,7 @@ def _execute(todo: list[RunSpec], store: RunStore, parallel: DictConfig, rows: d
                 failures.append((spec, str(row["reason"])))
                 glog.info("FAILED %s key=%s: %s", spec.label, spec.key, row["reason"])
                 bar.bar.write(f"table2: {spec.label} failed: {row['reason']} "
-                              f"(log: {store.root}/.failed/{spec.key}/run.log)")
+                              f"(log: {store.root}/.failed/{spec.key}/run.log)", file=sys.stderr)  # beside the bar
             else:
                 glog.info("done %s key=%s F_best=%s feasible_best=%s status=%s %.1f s", spec.label, spec.key,
                           row["F_best"], row["feasible_best"], row["status"], row["wall_s"])
