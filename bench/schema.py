@@ -388,8 +388,12 @@ RUN = Map(
             "initial_posture": Map(values=Number(unit="rad")),
             "frames": Map(values=Str()),
             "soles": Seq(Str(), min_len=1),
-            "servos": Seq(Map(required=("pattern", "kp", "kv"), fields={
-                "pattern": Str(), "kp": Number(ge=0), "kv": Number(ge=0)})),
+            "servo_law": Str(choices=("pid", "pd")),
+            "servos": Seq(Map(required=("pattern", "kp"), fields={
+                "pattern": Str(), "kp": Number(gt=0), "ki": Number(ge=0), "kd": Number(ge=0),
+                "imax": Nullable(Number(ge=0, unit="N·m")), "damping": Number(ge=0), "kv": Number(ge=0)})),
+            "servos_pd": Nullable(Seq(Map(required=("pattern", "kp", "kv"), fields={
+                "pattern": Str(), "kp": Number(gt=0), "kv": Number(ge=0)}))),
             "limbs": Map(values=Seq(Str(), min_len=2, what="a list of at least 2 points")),
         }}),
         "controller": Plugin(own={"bench.controller.": {

@@ -16,15 +16,18 @@ fight mink's and our own pin). What we change in the URDF, and why:
   `boundinertia`.
 - Sites for the frames the controller and the constraints need (soles, palms, root) are added to
   the URDF links before compiling, so that MuJoCo's fusion of static links keeps them.
-- A free joint on the root, yawed so that the robot faces world +X; position servos on every
-  joint whose motor force saturates at the URDF effort limit; a joint-limit force sensor per
+- A free joint on the root, yawed so that the robot faces world +X; on every joint a position
+  loop like iCubNancy01's firmware (a PID with a clamped integral, MuJoCo's ``mujoco.pid``
+  actuator plugin, gains converted from the robot's configuration: docs/servos.md; v2's PD with
+  ``servo_law: pd``) whose motor force saturates at the URDF effort limit; a joint-limit force sensor per
   joint (so that effort carried by a joint stop can be charged, see `bench.cost`); two payload
   bodies, massless until the grasp (the 1 kg box as added mass, half at each point of
   `payload_at`: the distal end of each forearm by default, see conf/robot/icub_nancy01.yaml).
 - Joint ranges: with ``joint_limits: hardware`` the robot's own firmware ranges
   (`hardware_limits`) replace the URDF's, for the physics' stops and the controller alike.
-- Each joint's static servo sag under the load it can carry (`Robot.static_sag`, rad): the
-  gravity torque of what it supports over its servo's kp, so that the controller can keep a
+- Each joint's static servo sag under the load it can carry (`Robot.static_sag`, rad): what
+  its loop leaves of the gravity torque of what it supports (`Servo.sag`: beyond the integral's
+  clamp, over kp; all of it over kp for a PD), so that the controller can keep a
   loaded joint off its stop rather than a fixed distance from it.
 
 Frames: world X forward, Y left, Z up, origin on the floor midway between the soles.
@@ -49,13 +52,45 @@ from bench.errors import BenchError
 _COLLADA = "{http://www.collada.org/2005/11/COLLADASchema}"
 
 
+#: An integral slower than this (its time constant kp/ki, s) is not counted as settled in
+#: `static_sag`: the ankles' (ki 0.09 PWM/(deg s), kp/ki ~ 2e4 s) never builds up in a roll-out.
+SAG_SETTLE_S = 5.0
+
+
 @dataclass(frozen=True)
 class Servo:
-    """Position-servo gains for the joints whose names match `pattern` (a regex)."""
+    """A joint position loop for the joints whose names match `pattern` (a regex).
+
+    ``pid`` (iCubNancy01's firmware law, MuJoCo's ``mujoco.pid`` actuator plugin):
+    u = kp e + clamp(ki ∫e dt, ±imax) + kd ė, e = reference − q, ė = −q̇, u saturated at the
+    joint's effort limit; `damping` is a joint viscous damping (the motor's back-EMF stand-in,
+    integrated implicitly). ``pd`` (v2's servo, MuJoCo's position actuator): u = kp e − kv q̇.
+    """
 
     pattern: str
     kp: float  # N·m/rad
-    kv: float  # N·m·s/rad
+    ki: float = 0.0  # N·m/(rad s)
+    kd: float = 0.0  # N·m·s/rad
+    imax: float | None = None  # N·m, clamp of the integral term; None: unclamped
+    damping: float = 0.0  # N·m·s/rad, joint damping
+    kv: float = 0.0  # N·m·s/rad (pd only)
+    kind: str = "pid"
+
+    def sag(self, load: float, effort: float) -> float:
+        """Static error (rad) under a gravity torque `load` (N·m), the motor saturating at
+        `effort`: what the integral leaves once settled (bounded by its clamp), or load/kp
+        where there is no integral or it is slower than `SAG_SETTLE_S`."""
+        carried = min(load, effort)
+        if self.kind == "pd" or self.ki <= 0:
+            return carried / self.kp
+        integral = carried if self.imax is None else min(carried, self.imax)
+        settled = (carried - integral) / self.kp
+        return max(settled, carried / self.kp * math.exp(-SAG_SETTLE_S * self.ki / self.kp))
+
+
+def _servo(entry: Mapping[str, Any], kind: str) -> Servo:
+    fields = {k: entry[k] for k in ("kp", "ki", "kd", "imax", "damping", "kv") if entry.get(k) is not None}
+    return Servo(pattern=str(entry["pattern"]), kind=kind, **{k: float(v) for k, v in fields.items()})
 
 
 @dataclass
@@ -81,6 +116,7 @@ class Robot:
     limbs: dict[str, list[str]] = field(default_factory=dict)
     changes: list[str] = field(default_factory=list)
     static_sag: dict[str, float] = field(default_factory=dict)  # joint -> rad, see `static_sag`
+    servos: dict[str, Servo] = field(default_factory=dict)  # joint -> its position loop
 
     @property
     def qpos_adr(self) -> np.ndarray:
@@ -233,6 +269,8 @@ def build_robot(
     soles: Sequence[str],
     servos: Sequence[Mapping[str, Any]],
     initial_posture: Mapping[str, float],
+    servo_law: str = "pid",
+    servos_pd: Sequence[Mapping[str, Any]] | None = None,
     timestep: float = 0.001,
     integrator: str = "implicitfast",
     armature: float = 0.02,
@@ -255,8 +293,11 @@ def build_robot(
         frames: role -> URDF link for the frames the pipeline needs: ``l_sole``, ``r_sole``,
             ``l_hand``, ``r_hand`` (palm points) and ``root`` (the floating-base link).
         soles: the roles among `frames` that get a contact box.
-        servos: ordered list of ``{pattern, kp, kv}`` (regex on joint names, N·m/rad,
-            N·m·s/rad); the first match sets a joint's servo.
+        servos: ordered list of ``{pattern, kp, ki, kd, imax, damping}`` (regex on joint names;
+            N·m/rad, N·m/(rad s), N·m·s/rad, N·m, N·m·s/rad), the joint position loop
+            (`Servo`, docs/servos.md); the first match sets a joint's servo.
+        servo_law: ``pid`` (`servos`, the default) or ``pd`` (`servos_pd`: ``{pattern, kp, kv}``,
+            v2's PD position servos, for the ablation).
         initial_posture: joint name -> angle (rad); unnamed joints start at 0.
         timestep: physics step (s). integrator: a MuJoCo integrator name.
         armature: reflected rotor inertia added to every joint (kg m^2).
@@ -342,20 +383,31 @@ def build_robot(
         sensor.objname = body.name
 
     joint_names = [j.name for j in spec.joints if j.type == mujoco.mjtJoint.mjJNT_HINGE]
-    effort, kp = [], []
+    if servo_law not in ("pid", "pd"):
+        raise BenchError(f"robot.servo_law: expected 'pid' or 'pd', got {servo_law!r}")
+    key = "servos" if servo_law == "pid" else "servos_pd"
+    table = [_servo(e, servo_law) for e in ((servos if servo_law == "pid" else servos_pd) or [])]
+    if servo_law == "pid":
+        spec.activate_plugin("mujoco.pid")
+    effort: list[float] = []
+    chosen: list[Servo] = []
     for joint in spec.joints:
         if joint.type != mujoco.mjtJoint.mjJNT_HINGE:
             continue
         joint.armature = armature
-        match = next((s for s in servos if re.fullmatch(s["pattern"], joint.name)), None)
-        if match is None:
-            raise BenchError(f"robot.servos: no pattern matches joint '{joint.name}'")
+        servo = next((s for s in table if re.fullmatch(s.pattern, joint.name)), None)
+        if servo is None:
+            raise BenchError(f"robot.{key}: no pattern matches joint '{joint.name}'")
         limit = _effort_limit(tree, joint.name)
         effort.append(limit)
-        kp.append(float(match["kp"]))
+        chosen.append(servo)
         act = spec.add_actuator(name=joint.name, target=joint.name)
         act.trntype = mujoco.mjtTrn.mjTRN_JOINT
-        act.set_to_position(kp=float(match["kp"]), kv=float(match["kv"]))
+        if servo.kind == "pd":
+            act.set_to_position(kp=servo.kp, kv=servo.kv)
+        else:
+            _set_to_pid(spec, act, joint.name, servo)
+            joint.damping = joint.damping + [servo.damping, 0.0, 0.0]  # on top of the URDF's <dynamics damping>
         act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
         act.forcerange = [-limit, limit]
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
@@ -376,9 +428,13 @@ def build_robot(
 
         changes += attach(spec, urdf_path, visual_meshes)
     model = spec.compile()
+    if servo_law == "pid" and not np.array_equal(model.actuator_plugin, np.arange(model.nu)):
+        # mujoco.pid reads its integral at actuator_actadr[instance]: right only if the
+        # instances are numbered as their actuators (one instance per actuator, in order).
+        raise BenchError("robot.servos: PID plugin instances are not numbered as their actuators")
     qpos0 = _standing_configuration(model, joint_names, initial_posture, sites, soles, base_yaw)
     load = load_torque(model, qpos0, joint_names, [sites[r] for r in soles], payload, payload_mass)
-    sag = {j: min(t, lim) / k for j, t, lim, k in zip(joint_names, load, effort, kp, strict=True)}
+    sag = {j: s.sag(t, lim) for j, t, lim, s in zip(joint_names, load, effort, chosen, strict=True)}
     return Robot(
         name=name or urdf_path.parent.name,
         model=model,
@@ -392,7 +448,20 @@ def build_robot(
         limbs={k: list(v) for k, v in (limbs or {}).items()},
         changes=changes,
         static_sag=sag,
+        servos=dict(zip(joint_names, chosen, strict=True)),
     )
+
+
+def _set_to_pid(spec: mujoco.MjSpec, act: Any, name: str, servo: Servo) -> None:
+    """Make `act` a ``mujoco.pid`` plugin actuator with `servo`'s gains: its own plugin instance
+    (the plugin keeps one integral per instance, in the actuator's activation)."""
+    config = {"kp": repr(servo.kp), "ki": repr(servo.ki), "kd": repr(servo.kd)}
+    if servo.imax is not None:
+        config["imax"] = repr(servo.imax)
+    plugin = spec.add_plugin(name=f"pid_{name}", plugin_name="mujoco.pid", active=True)
+    plugin.config = config
+    act.plugin = plugin
+    act.actdim = 1 if servo.ki else 0  # the plugin's activation: the integral, when ki != 0
 
 
 def _apply_joint_limits(spec: mujoco.MjSpec, which: str,

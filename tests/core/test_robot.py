@@ -65,17 +65,27 @@ def test_hardware_joint_ranges_replace_the_urdfs(robot):
     assert not any("(hardware)" in c for c in urdf.changes)
 
 
-def test_static_sag_is_the_load_a_joint_carries_over_its_kp(robot):
-    """The torso carries the upper body and the box: more than a 0.05 rad margin holds at kp 400
-    (20 N·m); the wrists carry their hands only; a saturating servo bounds every sag."""
+def test_static_sag_is_what_the_loop_leaves_of_the_load(robot):
+    """What each joint's PID leaves of the load it can carry: beyond the integral's clamp, over
+    kp (docs/servos.md). The torso carries the upper body and the box (more than 20 N·m, far
+    beyond its 7.5 N·m clamp); a wrist's slow integral (kp/ki 100 s) leaves its hand's weight
+    over kp; a saturating motor bounds every sag."""
+    import math
+
+    gains = {j: {"kp": s.kp, "ki": s.ki, "imax": s.imax} for j, s in robot.servos.items()}
     sag = robot.static_sag
-    kp = {"torso_pitch": 400.0, "l_wrist_pitch": 30.0, "r_knee": 600.0}
-    assert sag["torso_pitch"] * kp["torso_pitch"] > 20.0
-    assert sag["l_wrist_pitch"] * kp["l_wrist_pitch"] < 0.65 / 2  # the hand's own weight, well below its limit
+    torso = gains["torso_pitch"]
+    assert sag["torso_pitch"] * torso["kp"] + torso["imax"] > 20.0
+    assert sag["l_wrist_pitch"] * gains["l_wrist_pitch"]["kp"] < 0.65 / 2  # the hand's own weight
     lim = dict(zip(robot.joints, robot.effort_limit))
     for joint, value in sag.items():
         assert 0 < value
-    assert sag["r_knee"] == pytest.approx(lim["r_knee"] / kp["r_knee"])  # capped at the effort limit
+    knee = gains["r_knee"]
+    assert sag["r_knee"] == pytest.approx((lim["r_knee"] - knee["imax"]) / knee["kp"])  # capped at the effort limit
+    ankle = gains["r_ankle_pitch"]  # ki 0.02: its integral never settles, all of the load over kp
+    assert sag["r_ankle_pitch"] * ankle["kp"] == pytest.approx(
+        min(lim["r_ankle_pitch"], sag["r_ankle_pitch"] * ankle["kp"]), rel=1e-9)
+    assert math.exp(-5.0 * ankle["ki"] / ankle["kp"]) > 0.999
 
 
 def test_box_hangs_on_the_forearms(robot):
