@@ -129,12 +129,12 @@ servos_pd:                   # v2's PD servos (servo_law: pd); kp N·m/rad, kv N
 #   standing phase does) does not drive the legs into the stretched-knee singularity and stops.
 # - Hip roll 0.1 rad (abducted 5.7 deg); the ankles (pitch -0.3484, roll -0.0939) put the soles
 #   flat again (to 1e-4 rad; the hip-roll axis is pitched with the hip, so -0.1 would not): the firmware's
-#   hip-roll range starts at 0 (legs parallel) and the controller keeps 0.05 + 0.043 (sag) =
-#   0.093 rad from it. iCubNancy01's own start-up posture abducts the hips 5 deg
+#   hip-roll range starts at 0 (legs parallel) and the controller keeps 0.05 + 0.029 (sag) =
+#   0.079 rad from it (v2's PD: 0.093). iCubNancy01's own start-up posture abducts the hips 5 deg
 #   (calibrators/left_leg-calib.xml, startupPosition).
 # - Arms hanging: shoulder pitch 0 (the upper arm vertical), shoulder roll 0.1 and elbow 0.35
-#   (20 deg), each just inside the controller's limit above its lower stop (roll: 0 + 0.05 + 0.030
-#   sag = 0.080 rad; elbow: 15 deg = 0.262 + 0.05 + 0.011 = 0.323 rad); wrist pitch -0.1 (its
+#   (20 deg), each just inside the controller's limit above its lower stop (roll: 0 + 0.05 + 0.025
+#   sag = 0.075 rad; elbow: 15 deg = 0.262 + 0.05 + 0.0001 = 0.312 rad; v2's PD: 0.080, 0.323); wrist pitch -0.1 (its
 #   firmware range ends at 0, the controller keeps 0.055 from it). Everything else at 0.
 initial_posture:
   l_hip_pitch: 0.35
