@@ -7,7 +7,14 @@
 - `F_by_group`: F split over joint groups (hips, torso, shoulders, …; regexes on joint names);
 - the deepest torso pitch, the lowest palm against the grasp threshold, the knee flexion at the
   grasp instant, and how far the waist and the palms went down by then: a squat lowers its
-  hands mainly with the legs (the waist drops), a stoop mainly with the trunk.
+  hands mainly with the legs (the waist drops), a stoop mainly with the trunk;
+- the plan (the controller's kinematic copy, `plan_series`): how far its soles ever moved
+  (`plan_sole_drift_max`, m; `plan_sole_rotation_max`, rad), its CoM's smallest margin to the
+  edge of the support polygon (`plan_com_support_margin_min`, m, negative outside), its lowest
+  palm (`plan_palm_z_min`); and the servos' sag, physics against plan, while the robot holds
+  still with the box at the end (the phase at 1: the final reference held, `task.hold_s`): the palms' largest
+  distance (`palm_sag_max`, m) and the torso pitch's largest lag (`torso_sag_max`, rad), None
+  if the box was never grasped.
 
 Units: seconds, metres, degrees where the key says so; world frame X forward, Z up.
 """
@@ -18,9 +25,46 @@ import re
 from collections.abc import Mapping
 from typing import Any
 
+import mujoco
 import numpy as np
 
+from bench.robot.support import edge_margin, support_polygon
 from bench.rollout import Record
+
+
+def plan_series(model: mujoco.MjModel, sites: Mapping[str, str], plan_qpos: np.ndarray) -> dict[str, np.ndarray]:
+    """The plan's time series from its configurations (`Record.plan_qpos`, (T+1, nq)) on the
+    controller's model (the copy's, which never carries the box):
+
+    - ``sole_drift`` (T+1,): the larger of the two soles' distance from their start (m);
+    - ``sole_rotation`` (T+1,): the larger of their rotation angles from their start (rad);
+    - ``com_support_margin`` (T+1,): the CoM's margin to the support polygon's edge, the polygon
+      of the soles at the start (m, positive inside);
+    - ``palms`` (T+1, 2, 3): the left and right palm points (m).
+    NaN rows (a plan that was not recorded) give NaN."""
+    data = mujoco.MjData(model)
+    n = len(plan_qpos)
+    soles = [model.site(sites[r]).id for r in ("l_sole", "r_sole")]
+    palms_id = [model.site(sites[r]).id for r in ("l_hand", "r_hand")]
+    drift, rotation, margin = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
+    palms = np.full((n, 2, 3), np.nan)
+    start_pos = start_rot = polygon = None
+    for k in range(n):
+        if not np.all(np.isfinite(plan_qpos[k])):
+            continue
+        data.qpos[:] = plan_qpos[k]
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        pos, rot = data.site_xpos[soles].copy(), data.site_xmat[soles].reshape(-1, 3, 3).copy()
+        if start_pos is None:
+            start_pos, start_rot, polygon = pos, rot, support_polygon(model, data)
+        drift[k] = np.linalg.norm(pos - start_pos, axis=1).max()
+        # angle of R0ᵀR: arccos((trace - 1) / 2), clipped against rounding
+        cos = (np.einsum("sij,sij->s", start_rot, rot) - 1.0) / 2.0
+        rotation[k] = float(np.arccos(np.clip(cos, -1.0, 1.0)).max())
+        margin[k] = edge_margin(polygon, data.subtree_com[1])  # body 1: the floating base's subtree, all of it
+        palms[k] = data.site_xpos[palms_id]
+    return {"sole_drift": drift, "sole_rotation": rotation, "com_support_margin": margin, "palms": palms}
 
 
 class Diagnostics:
@@ -65,6 +109,7 @@ class Diagnostics:
         palm_z = record.palms[..., 2]
         region = problem.constraints.region
         reach = k if k is not None else int(np.argmin(problem.constraints.series(record)["grasp"]))
+        plan = self._plan(problem, record)
         return {
             "stop_torque_share": stops / F if F > 0 else 0.0,
             "joints_at_stop": at_stop,
@@ -76,4 +121,31 @@ class Diagnostics:
             # m, from the start to the grasp instant (the closest approach if never reached)
             "waist_drop_at_grasp": float(record.root_pos[0, 2] - record.root_pos[reach, 2]),
             "palm_drop_at_grasp": float((palm_z[0] - palm_z[reach]).mean()),  # both palms' mean
+            **plan,
         }
+
+    def _plan(self, problem: Any, record: Record) -> dict[str, Any]:
+        """The plan's keys (see the module docstring); None for each where no plan was recorded."""
+        keys = ("plan_sole_drift_max", "plan_sole_rotation_max", "plan_com_support_margin_min", "plan_palm_z_min",
+                "palm_sag_max", "torso_sag_max")
+        if record.plan_qpos is None or not np.isfinite(record.plan_qpos).all():
+            return dict.fromkeys(keys)
+        controller = problem.rollout.controller
+        series = plan_series(controller.model, problem.robot.sites, record.plan_qpos)
+        out: dict[str, Any] = {
+            "plan_sole_drift_max": float(series["sole_drift"].max()),
+            "plan_sole_rotation_max": float(series["sole_rotation"].max()),
+            "plan_com_support_margin_min": float(series["com_support_margin"].min()),
+            "plan_palm_z_min": float(series["palms"][..., 2].min()),
+            "palm_sag_max": None,
+            "torso_sag_max": None,
+        }
+        # the final hold: the last reference held still for hold_s, the box carried
+        hold = (problem.phase >= 1.0) & (record.payload > 0)
+        if hold.any():
+            sag = np.linalg.norm(series["palms"][hold] - record.palms[hold], axis=2)
+            out["palm_sag_max"] = float(sag.max())
+            i = problem.robot.joints.index(self.torso_pitch)
+            planned = record.plan_qpos[hold][:, problem.robot.qpos_adr[i]]
+            out["torso_sag_max"] = float(np.abs(planned - record.joint_pos[hold][:, i]).max())
+        return out

@@ -27,6 +27,7 @@ import numpy as np
 import pandas as pd
 
 from bench.atomic import write_json
+from bench.diagnostics import plan_series
 from bench.optimize import RunResult
 
 RESULT = "result.json"
@@ -41,7 +42,8 @@ __all__ = ["best_outcome", "result_dict", "trajectory_frame", "write_json", "wri
 
 def trajectory_frame(problem: Any, outcome: Any) -> pd.DataFrame:
     """The roll-out's time series: references and measured waist Z, CoM X, palms X/Z, joint
-    torques (N·m, mean over the control period ending at t; empty at t = 0) and margins."""
+    torques (N·m, mean over the control period ending at t; empty at t = 0), margins, and the
+    plan's palms X/Z, sole drift and CoM support margin (m)."""
     rec = outcome.record
     cols: dict[str, np.ndarray] = {"t": rec.time}
     cols["waist_z_ref"] = rec.references["waist_z"]
@@ -58,6 +60,13 @@ def trajectory_frame(problem: Any, outcome: Any) -> pd.DataFrame:
         cols[f"tau_{joint}"] = tau[:, j]
     for name, series in problem.constraints.series(rec).items():
         cols[f"margin_{name}"] = series
+    if rec.plan_qpos is not None:  # the controller's kinematic copy (bench.diagnostics.plan_series)
+        plan = plan_series(problem.rollout.controller.model, problem.robot.sites, rec.plan_qpos)
+        for i, side in enumerate(("l_hand", "r_hand")):
+            cols[f"plan_{side}_x"] = plan["palms"][:, i, 0]
+            cols[f"plan_{side}_z"] = plan["palms"][:, i, 2]
+        cols["plan_sole_drift"] = plan["sole_drift"]
+        cols["plan_com_support_margin"] = plan["com_support_margin"]
     return pd.DataFrame(cols)
 
 

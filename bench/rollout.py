@@ -89,6 +89,11 @@ class Record:
     info: dict = field(default_factory=dict)
     stopped: str | None = None  # why the roll-out was ended early (see `EarlyStop`), if it was
     n_simulated: int | None = None  # control periods actually simulated (None: all of them)
+    # (T+1, nq): the controller's kinematic copy (the plan) at each instant — its configuration
+    # after the step toward that instant (floating base position m and quaternion, joints rad);
+    # row 0 the start. NaN where the joint references came from elsewhere (`Rollout.run`'s
+    # `commands`); held at its last value after an early end, as the measured series are.
+    plan_qpos: np.ndarray | None = None
 
 
 CONTROLLER_BLOCK = 10  # control periods the controller runs ahead of the physics (see the module docstring)
@@ -170,6 +175,8 @@ class Rollout:
         torque = np.zeros((n_steps, nj))
         limit_torque = np.zeros((n_steps, nj))
         ctrl = np.zeros((n_steps, m.nu))
+        plan_qpos = np.full((n, m.nq), np.nan)
+        plan_qpos[0] = self.robot.qpos0
         sensor_sums = np.zeros((n_steps, m.nsensordata))  # per control period, over its substeps
         grasp_step = None
         failure = stopped = None
@@ -199,7 +206,7 @@ class Rollout:
         steps_used = 0  # controller steps the episode used: those played, and one that failed
         for k in range(n_steps):
             if k == planned and plan_failure is None:
-                planned, plan_failure = self._plan(references, commands, ctrl, fallback_counts, k,
+                planned, plan_failure = self._plan(references, commands, ctrl, plan_qpos, fallback_counts, k,
                                                    min(k + self.controller_block, n_steps))
             if k == planned:  # the controller failed at this step
                 failure, steps_used = plan_failure, k + 1
@@ -232,19 +239,25 @@ class Rollout:
             # feet leave the floor, and charging those made a fall look 4x cheaper than a lift).
             torque[k_done:] = self.robot.effort_limit
         ctrl[played:] = 0.0  # planned ahead, never played
+        plan_qpos[played + 1:] = plan_qpos[played]
         times = np.arange(n) * self.controller.dt
         fallbacks = int(fallback_counts[steps_used] - fallback_counts[0])
         return Record(times, {k: np.asarray(v) for k, v in references.items()}, root_pos, tilt, com, palms,
                       torque, limit_torque, joint_pos, ctrl, payload, grasp_step, failure,
-                      info={"qp_fallbacks": fallbacks} if fallbacks else {}, stopped=stopped, n_simulated=k_done)
+                      info={"qp_fallbacks": fallbacks} if fallbacks else {}, stopped=stopped, n_simulated=k_done,
+                      plan_qpos=plan_qpos)
 
     def _plan(self, references: Mapping[str, np.ndarray], commands: Callable[[int], np.ndarray] | None,
-              ctrl: np.ndarray, fallbacks: np.ndarray, start: int, stop: int) -> tuple[int, str | None]:
+              ctrl: np.ndarray, plan_qpos: np.ndarray, fallbacks: np.ndarray, start: int,
+              stop: int) -> tuple[int, str | None]:
         """The joint references of control periods start..stop-1 into ``ctrl`` (the controller's
-        `plan`, or `commands`), and the controller's fallback count after each step into
-        ``fallbacks[j + 1]``. Returns (the first period not planned, and why, if a step failed)."""
+        `plan`, whose configurations go into ``plan_qpos[j + 1]``, or `commands`), and the
+        controller's fallback count after each step into ``fallbacks[j + 1]``. Returns (the
+        first period not planned, and why, if a step failed)."""
         if commands is None:
-            j, err = self.controller.plan(references, start, stop, ctrl[start:stop], fallbacks[start + 1:stop + 1])
+            j, err = self.controller.plan(references, start, stop, plan_qpos[start + 1:stop + 1],
+                                          fallbacks[start + 1:stop + 1])
+            ctrl[start:j] = plan_qpos[start + 1:j + 1][:, self.joint_qpos]
         else:
             fallbacks[start + 1:stop + 1] = self.controller.qp_fallbacks
             j, err = start, None

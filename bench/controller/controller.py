@@ -178,12 +178,15 @@ class StackController:
     def plan(self, references: Mapping[str, np.ndarray], start: int, stop: int, out: np.ndarray,
              fallbacks: np.ndarray) -> tuple[int, BenchError | None]:
         """Control periods start..stop-1, each a `step` toward the references at instant j + 1:
-        its joint references (rad) into ``out[j - start]``, `qp_fallbacks` after it into
-        ``fallbacks[j - start]``. Returns the first period not planned and the error that
-        stopped there (None: all were; a failed step's count is written too)."""
+        the kinematic copy's whole configuration after it (qpos, nq: the floating base's
+        position in metres and quaternion, then the joint angles in radians; the joint
+        references are its columns at `joint_qpos`) into ``out[j - start]``, `qp_fallbacks`
+        after it into ``fallbacks[j - start]``. Returns the first period not planned and the
+        error that stopped there (None: all were; a failed step's count is written too)."""
         for j in range(start, stop):
             try:
-                out[j - start] = self.step(references, j + 1)
+                self.step(references, j + 1)
+                out[j - start] = self._qpos
             except BenchError as err:
                 fallbacks[j - start] = self.qp_fallbacks
                 return j, err
@@ -310,7 +313,7 @@ class HQPController(StackController):
         self._velocity = np.zeros(nv)  # dq / dt, as mink's integrate_inplace takes it
         self._can_compile_step = (self._fused is not None and isinstance(self.hierarchy, Cascade)
                                   and mujoco_c.available(self.model, self.configuration.data))
-        self._one_step = np.zeros((1, self.joint_qpos.size))  # `step`'s period, planned alone
+        self._one_step = np.zeros((1, self.model.nq))  # `step`'s period, planned alone
         self._one_count = np.zeros(1, dtype=np.int64)
 
     @property
@@ -374,7 +377,7 @@ class HQPController(StackController):
         _, err = self.plan(references, k - 1, k, self._one_step, self._one_count)
         if err is not None:
             raise err
-        return self._one_step[0].copy()
+        return self._one_step[0, self.joint_qpos]  # a copy (fancy indexing)
 
     def plan(self, references: Mapping[str, np.ndarray], start: int, stop: int, out: np.ndarray,
              fallbacks: np.ndarray) -> tuple[int, BenchError | None]:
@@ -389,7 +392,7 @@ class HQPController(StackController):
         j = start
         while j < stop:
             done = j
-            j, state = control_steps(j, stop, out[j - start:], self.joint_qpos, self._reference_rows, self._follows,
+            j, state = control_steps(j, stop, out[j - start:], self._reference_rows, self._follows,
                                      targets, rows, gather, bounds, args, self.model._address,
                                      self.configuration.data._address, self._qpos, self.dt, self._velocity)
             fallbacks[done - start:j - start] = self.qp_fallbacks  # no fallback inside the compiled call
@@ -401,7 +404,7 @@ class HQPController(StackController):
             if j == stop:
                 break
             self.integrate(x)  # period j's levels went back to Python: its step ends here
-            out[j - start] = self._qpos[self.joint_qpos]
+            out[j - start] = self._qpos
             fallbacks[j - start] = self.qp_fallbacks
             j += 1
         return stop, None
@@ -494,11 +497,10 @@ def control_step(k, references, follows, targets, rows, gather, bounds, levels, 
 
 
 @njit(cache=True)
-def control_steps(k0, k1, out, joint_qpos, references, follows, targets, rows, gather, bounds, levels, model, data,
+def control_steps(k0, k1, out, references, follows, targets, rows, gather, bounds, levels, model, data,
                   qpos, dt, velocity):
     """Control periods k0..k1-1 (k1 > k0) in one compiled call, each a `control_step` toward the
-    references at instant k + 1, its joint references (rad, qpos at `joint_qpos`) into
-    ``out[k - k0]``. Why: called from Python, a step pays numba's unboxing of its ~70 arguments and
+    references at instant k + 1, the copy's configuration after it (qpos) into ``out[k - k0]``. Why: called from Python, a step pays numba's unboxing of its ~70 arguments and
     boxing of the cascade's state, about as much as its rows and update cost. Stops at the
     first period whose levels are not all done (the cascade's to resume; the copy not moved):
     returns (that period, its state), or (k1, the last period's state)."""
@@ -508,8 +510,8 @@ def control_steps(k0, k1, out, joint_qpos, references, follows, targets, rows, g
                              dt, velocity)
         if state.status != DONE:
             return k, state
-        for i in range(joint_qpos.size):
-            out[k - k0, i] = qpos[joint_qpos[i]]
+        for i in range(qpos.size):
+            out[k - k0, i] = qpos[i]
         k += 1
         if k == k1:
             return k, state

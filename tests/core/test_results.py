@@ -17,9 +17,12 @@ RUN_KEYS = {"optimizer", "init", "seed", "budget", "n_evaluations", "F_initial",
             "constraints_best", "failure_initial", "grasp_time_initial_s", "x_initial", "duration_s",
             "retarget_ratios"}
 DIAGNOSTICS = {"stop_torque_share", "joints_at_stop", "F_by_group", "torso_pitch_max_deg", "palm_z_min",
-               "palm_z_below_threshold", "knee_flexion_at_grasp_deg", "waist_drop_at_grasp", "palm_drop_at_grasp"}
+               "palm_z_below_threshold", "knee_flexion_at_grasp_deg", "waist_drop_at_grasp", "palm_drop_at_grasp",
+               "plan_sole_drift_max", "plan_sole_rotation_max", "plan_com_support_margin_min", "plan_palm_z_min",
+               "palm_sag_max", "torso_sag_max"}
 TRAJECTORY_COLUMNS = {"t", "waist_z_ref", "waist_z", "com_x_ref", "com_x", "hand_x_ref", "hand_z_ref", "l_hand_x",
-                      "l_hand_z", "r_hand_x", "r_hand_z", "tau_torso_pitch", "margin_grasp"}
+                      "l_hand_z", "r_hand_x", "r_hand_z", "tau_torso_pitch", "margin_grasp", "plan_sole_drift",
+                      "plan_com_support_margin", "plan_r_hand_z"}
 
 
 class _OneStep:
