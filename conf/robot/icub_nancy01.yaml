@@ -80,7 +80,7 @@ sanitize:
 # robotology/robots-configuration iCubNancy01/hardware/motorControl/<part>-mc.xml (the comment
 # names the part), u = kp e + clamp(ki ∫e dt, ±imax) + kd ė saturated at the URDF effort limit,
 # in MuJoCo's mujoco.pid plugin. PWM -> N·m by |ktau| of iCubGenova07's TRQ_PID_DEFAULT, same joint
-# (its <part>-mc.xml). kp N·m/rad, ki N·m/(rad s), kd N·m·s/rad, imax N·m; damping N·m·s/rad is a
+# (its <part>-mc.xml; the mean of its left and right sides for a leg joint). kp N·m/rad, ki N·m/(rad s), kd N·m·s/rad, imax N·m; damping N·m·s/rad is a
 # joint damping standing in for the motor's back-EMF (v2's kv; docs/servos.md says why).
 # servo_law: pd runs v2's PD servos (servos_pd) instead.
 servo_law: pid
@@ -88,18 +88,18 @@ servos:                      # first match wins
   - {pattern: torso_yaw, kp: 365.1, ki: 1273, kd: 0.0, imax: 3.750, damping: 6.0}  # torso-eb5-j0_2
   - {pattern: torso_roll, kp: 521.5, ki: 1273, kd: 0.0, imax: 3.750, damping: 6.0}  # torso-eb5-j0_2
   - {pattern: torso_pitch, kp: 521.5, ki: 1273, kd: 0.0, imax: 7.500, damping: 6.0}  # torso-eb5-j0_2
-  - {pattern: l_hip_pitch, kp: 452.7, ki: 2210, kd: 0.0, imax: 12.346, damping: 8.0}  # left_leg-eb6-j0_3
-  - {pattern: l_hip_roll, kp: 412.0, ki: 8047, kd: 80.5, imax: 14.045, damping: 8.0}  # left_leg-eb6-j0_3
-  - {pattern: l_hip_yaw, kp: 206.8, ki: 2068, kd: 0.0, imax: 3.807, damping: 8.0}  # left_leg-eb6-j0_3
-  - {pattern: l_knee, kp: 366.0, ki: 366, kd: 0.0, imax: 5.988, damping: 8.0}  # left_leg-eb6-j0_3
-  - {pattern: l_ankle_pitch, kp: 603.1, ki: 0.02467, kd: 0.0, imax: 3.589, damping: 8.0}  # left_leg-eb7-j4_5
-  - {pattern: l_ankle_roll, kp: 787.8, ki: 0.03223, kd: 0.0, imax: 4.688, damping: 8.0}  # left_leg-eb7-j4_5
-  - {pattern: r_hip_pitch, kp: 498.9, ki: 2436, kd: 0.0, imax: 13.605, damping: 8.0}  # right_leg-eb8-j0_3
-  - {pattern: r_hip_roll, kp: 407.4, ki: 7958, kd: 79.6, imax: 13.889, damping: 8.0}  # right_leg-eb8-j0_3
-  - {pattern: r_hip_yaw, kp: 187.8, ki: 1878, kd: 0.0, imax: 3.456, damping: 8.0}  # right_leg-eb8-j0_3
-  - {pattern: r_knee, kp: 216.7, ki: 216.7, kd: 0.0, imax: 3.546, damping: 8.0}  # right_leg-eb8-j0_3
-  - {pattern: r_ankle_pitch, kp: 522.1, ki: 0.02232, kd: 0.0, imax: 3.247, damping: 8.0}  # right_leg-eb9-j4_5
-  - {pattern: r_ankle_roll, kp: 735.3, ki: 0.02865, kd: 0.0, imax: 4.167, damping: 8.0}  # right_leg-eb9-j4_5
+  - {pattern: l_hip_pitch, kp: 474.7, ki: 2317, kd: 0.0, imax: 12.945, damping: 8.0}  # left_leg-eb6-j0_3
+  - {pattern: l_hip_roll, kp: 409.7, ki: 8002, kd: 80.1, imax: 13.967, damping: 8.0}  # left_leg-eb6-j0_3
+  - {pattern: l_hip_yaw, kp: 196.8, ki: 1968, kd: 0.0, imax: 3.623, damping: 8.0}  # left_leg-eb6-j0_3
+  - {pattern: l_knee, kp: 272.3, ki: 272.3, kd: 0.0, imax: 4.454, damping: 8.0}  # left_leg-eb6-j0_3
+  - {pattern: l_ankle_pitch, kp: 572.9, ki: 0.02344, kd: 0.0, imax: 3.410, damping: 8.0}  # left_leg-eb7-j4_5
+  - {pattern: l_ankle_roll, kp: 741.5, ki: 0.03033, kd: 0.0, imax: 4.412, damping: 8.0}  # left_leg-eb7-j4_5
+  - {pattern: r_hip_pitch, kp: 474.7, ki: 2318, kd: 0.0, imax: 12.945, damping: 8.0}  # right_leg-eb8-j0_3
+  - {pattern: r_hip_roll, kp: 409.7, ki: 8002, kd: 80.0, imax: 13.967, damping: 8.0}  # right_leg-eb8-j0_3
+  - {pattern: r_hip_yaw, kp: 196.9, ki: 1969, kd: 0.0, imax: 3.623, damping: 8.0}  # right_leg-eb8-j0_3
+  - {pattern: r_knee, kp: 272.2, ki: 272.2, kd: 0.0, imax: 4.454, damping: 8.0}  # right_leg-eb8-j0_3
+  - {pattern: r_ankle_pitch, kp: 548.2, ki: 0.02344, kd: 0.0, imax: 3.409, damping: 8.0}  # right_leg-eb9-j4_5
+  - {pattern: r_ankle_roll, kp: 778.6, ki: 0.03034, kd: 0.0, imax: 4.412, damping: 8.0}  # right_leg-eb9-j4_5
   - {pattern: l_shoulder_pitch, kp: 289.7, ki: 282.9, kd: 0.0, imax: 4.167, damping: 2.0}  # left_arm-eb1-j0_3
   - {pattern: l_shoulder_roll, kp: 112.4, ki: 109.8, kd: 0.0, imax: 1.616, damping: 2.0}  # left_arm-eb1-j0_3
   - {pattern: l_shoulder_yaw, kp: 112.6, ki: 110, kd: 0.0, imax: 1.620, damping: 2.0}  # left_arm-eb1-j0_3
