@@ -5,11 +5,15 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 ARGS   ?=
 
-.PHONY: test table2 initial bench peers report clean lint lock
+.PHONY: test table2 initial reach bench peers report clean lint lock
 
 ## make initial: the start of each of the 12 initial sets (F_initial, feasibility, every margin), ~20 s
 initial: $(STAMP)
 	$(PY) -m bench.initial_sets $(ARGS)
+
+## make reach: the lowest reachable palm Z per palm X under the default stack's constraints (docs/results/reach.md, .csv), ~30 s
+reach: $(STAMP)
+	$(PY) -m bench.reach $(ARGS)
 
 # The exact versions of requirements.lock (docs/reproducibility.md), bench itself editable; LOCK= (empty)
 # resolves pyproject.toml's ranges afresh instead (another Python than the lock's 3.11).
