@@ -543,7 +543,6 @@ class Reach:
         the CoM margin. The base quaternion and the held joints are set, not solved: their
         frames are checked too (the root orientation, the head, the wrists)."""
         qpos = self.qpos(v)
-        bounds = self.bounds(variant)
         self._forward(qpos)
         d = self.data
         viol = [0.0]
@@ -579,7 +578,6 @@ class Reach:
             if high[i] - q[i] <= tol:
                 cap = " (cap)" if i == self.torso and variant.torso_cap is not None and high[i] < self.q_high[i] else ""
                 binding.append(f"{self.joints[i]}<={math.degrees(high[i]):.1f}{cap}")
-        assert bounds  # (the same bounds the solver had)
         return Solution(x=float(x), variant=variant, z=float(palms[:, 2].max()), palms=palms, qpos=qpos,
                         success=False, status=-1, message="", nit=0, start="", violation=violation,
                         verified=violation <= self.tol, com_margin=com_margin,
@@ -595,8 +593,8 @@ class Reach:
         return "+".join(sorted(set(names)))
 
     def sweep(self, xs: Sequence[float], variant: Variant) -> list[Solution]:
-        """`solve` at each X of `xs`, from the configured starts and, in a second pass, from the
-        neighbouring X's best solutions (a neighbour that reaches lower carries over)."""
+        """`solve` at each X of `xs` (m) from the configured starts, then (up to two passes) from
+        the neighbouring X's best solutions: a neighbour's posture that reaches lower carries over."""
         base = self.starts()
         sols = [self.solve(x, variant, base) for x in xs]
         for _ in range(2):  # neighbours, forward and back: the continuation
