@@ -874,7 +874,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             w = csv.DictWriter(f, fieldnames=list(CSV_COLUMNS))
             w.writeheader()
             w.writerows(csv_rows(reach, results))
-        command = "python -m bench.reach" + ("" if not args else " " + " ".join(args))
+        shown = [a for a in args if not a.startswith("reach.code_version=")]  # a label, not an input
+        command = "python -m bench.reach" + ("" if not shown else " " + " ".join(shown))
         (out / "reach.md").write_text(report(reach, results, cfg, command, time.perf_counter() - t0, target))
     except BenchError as err:
         print(f"error: {err}", file=sys.stderr)
