@@ -7,8 +7,9 @@ What it writes into ``out`` (every link relative, nothing fetched from a network
 - ``index.html``: our Table II beside the paper's (`bench.table2.report.side_by_side`), the
   videos (per initial set: the start, and for each optimizer the optimum of its best and of its
   median run, by F* among the runs whose best is feasible; the upper median for an even count), the
-  figures of the grid (fig5–fig9, as `bench.table2.figures` drew them) and every run, linked to
-  its page;
+  figures of the grid (fig5–fig9, as `bench.table2.figures` drew them), every run, linked to
+  its page, and the failed runs (`failed_table`: the first line of each reason, escaped, and a
+  link to its run.log);
 - ``html/<key>.html``: one run: its result, its convergence (every roll-out's F and the best
   feasible F so far, from ``history.csv``), its margins over time and its torques by joint group
   (the root mean square over the group's joints of τ(t), N·m; groups of the run's
