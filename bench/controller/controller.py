@@ -87,12 +87,17 @@ class StackController:
         sag_margin: keep each joint a further `joint_margins` (see `bind`) from its range.
         velocity_limits: per-joint exceptions, joint-name regex -> rad/s (first match wins);
             0 holds a joint at its initial angle (the controller never moves it).
+        contacts: site roles (e.g. ``l_sole``) whose pose the kinematic copy holds exactly:
+            after each step's integration the configuration is projected back onto them
+            (`bench.controller.mujoco_c.hold_contacts`), within `contact_tol` (m and rad).
+            None or empty: none.
     """
 
     def __init__(self, stack: str, tasks: Mapping[str, Any], dt: float, velocity_limit: float,
                  position_margin: float, limit_gain: float, damping: float, solver: Any,
                  fallback: Any = None, sag_margin: bool = False,
-                 velocity_limits: Mapping[str, float] | None = None):
+                 velocity_limits: Mapping[str, float] | None = None,
+                 contacts: Sequence[str] | None = None, contact_tol: float = 1e-10):
         self.stack = parse_stack(stack, known=list(tasks))
         self.dt = dt
         self.velocity_limit = velocity_limit
@@ -101,6 +106,10 @@ class StackController:
             if not float(limit) >= 0:
                 raise BenchError(f"controller.velocity_limits.{pattern}: expected a speed >= 0 rad/s, got {limit}")
         self.position_margin = position_margin
+        self.contact_roles = list(contacts or [])
+        if not float(contact_tol) > 0:
+            raise BenchError(f"controller.contact_tol: expected a tolerance > 0 (m and rad), got {contact_tol}")
+        self.contact_tol = float(contact_tol)
         self.sag_margin = bool(sag_margin)
         self.limit_gain = limit_gain
         self.damping = damping
@@ -152,6 +161,23 @@ class StackController:
         self._dq_max = self.joint_speeds(joints) * self.dt
         self._held = self.joint_dof[self._dq_max == 0].astype(np.int64)  # dofs the controller never moves
         self._dq_lo, self._dq_hi = np.zeros(len(ids)), np.zeros(len(ids))  # see `joint_bounds`
+        self._bind_contacts(sites)
+
+    def _bind_contacts(self, sites: Mapping[str, str]) -> None:
+        """The arguments of `mujoco_c.hold_contacts` after the model and data (`contact_arguments`);
+        the poses to hold are set by `reset`."""
+        unknown = [r for r in self.contact_roles if r not in sites]
+        if unknown:
+            raise BenchError(f"controller.contacts: unknown site roles {unknown} (known: {sorted(sites)})")
+        data = self.configuration.data
+        if self.contact_roles and not mujoco_c.available(self.model, data):
+            raise BenchError("controller.contacts: holding contacts needs MuJoCo's C library (libmujoco in the "
+                             "mujoco package) and a model without equality constraints; set controller.contacts=null")
+        ids = np.array([self.model.site(sites[r]).id for r in self.contact_roles], dtype=np.int64)
+        c, nv = ids.size, self.model.nv
+        self._contact_pos0, self._contact_rot0 = np.zeros((c, 3)), np.zeros((c, 3, 3))
+        self.contact_arguments = (ids, data.site_xpos, data.site_xmat, self._contact_pos0, self._contact_rot0,
+                                  np.zeros((6 * c, nv)), np.zeros(6 * c), np.zeros(nv), self.contact_tol, 3)
 
     def joint_speeds(self, joints: Sequence[str]) -> np.ndarray:
         """Each joint's speed bound (rad/s): `velocity_limits`' first matching pattern, else
@@ -163,6 +189,9 @@ class StackController:
         """Start from configuration `qpos`; every task holds its initial value. Returns the
         joint references (rad)."""
         self.configuration.update(qpos)
+        ids, xpos, xmat = self.contact_arguments[:3]
+        self._contact_pos0[:] = xpos[ids]
+        self._contact_rot0[:] = xmat[ids].reshape(-1, 3, 3)
         for task in self.tasks:
             task.reset(self.configuration)
         return self._qpos[self.joint_qpos]
@@ -196,8 +225,12 @@ class StackController:
     def integrate(self, dq: np.ndarray) -> None:
         """Move the kinematic copy by dq (the configuration displacement over one period) and
         update its kinematics (mink's `integrate_inplace`: MuJoCo's mj_integratePos, then the
-        frames and centres of mass the tasks read)."""
+        frames and centres of mass the tasks read), then the contacts put back on their poses
+        (`contacts`)."""
         self.configuration.integrate_inplace(dq / self.dt, self.dt)
+        if self.contact_roles:
+            mujoco_c.hold_contacts(self.model._address, self.configuration.data._address, self._qpos,
+                                   *self.contact_arguments)
 
     def joint_bounds(self) -> None:
         """The joints' dq bounds (rad per control period) into ``self._dq_lo`` and
@@ -394,7 +427,8 @@ class HQPController(StackController):
             done = j
             j, state = control_steps(j, stop, out[j - start:], self._reference_rows, self._follows,
                                      targets, rows, gather, bounds, args, self.model._address,
-                                     self.configuration.data._address, self._qpos, self.dt, self._velocity)
+                                     self.configuration.data._address, self._qpos, self.dt, self._velocity,
+                                     self.contact_arguments)
             fallbacks[done - start:j - start] = self.qp_fallbacks  # no fallback inside the compiled call
             try:
                 x = self.hierarchy.resume(self._levels, args, state)  # its paths, or the levels left
@@ -483,22 +517,25 @@ def control_rows(k, references, follows, targets, rows, gather, bounds):
 
 
 @njit(cache=True)
-def control_step(k, references, follows, targets, rows, gather, bounds, levels, model, data, qpos, dt, velocity):
+def control_step(k, references, follows, targets, rows, gather, bounds, levels, model, data, qpos, dt, velocity,
+                 contacts):
     """A whole control step in one compiled call: `control_rows`, the cascade's levels
     (`run_levels(*levels)`, its QPs included with DAQP's C entry point) and, if they are all
     done, the kinematic copy moved by their x (`bench.controller.mujoco_c.integrate`: mink's
-    update through MuJoCo's C functions). Returns run_levels' state: anything but DONE is
-    the cascade's to resume, and the copy is then still where it was."""
+    update through MuJoCo's C functions) and its contacts held (`mujoco_c.hold_contacts` on
+    the ``contacts`` arguments). Returns run_levels' state: anything but DONE is the
+    cascade's to resume, and the copy is then still where it was."""
     control_rows(k, references, follows, targets, rows, gather, bounds)
     state = run_levels(*levels)
     if state.status == DONE:
         mujoco_c.integrate(model, data, qpos, state.x, dt, velocity)
+        mujoco_c.hold_contacts(model, data, qpos, *contacts)
     return state
 
 
 @njit(cache=True)
 def control_steps(k0, k1, out, references, follows, targets, rows, gather, bounds, levels, model, data,
-                  qpos, dt, velocity):
+                  qpos, dt, velocity, contacts):
     """Control periods k0..k1-1 (k1 > k0) in one compiled call, each a `control_step` toward the
     references at instant k + 1, the copy's configuration after it (qpos) into ``out[k - k0]``. Why: called from Python, a step pays numba's unboxing of its ~70 arguments and
     boxing of the cascade's state, about as much as its rows and update cost. Stops at the
@@ -507,7 +544,7 @@ def control_steps(k0, k1, out, references, follows, targets, rows, gather, bound
     k = k0
     while True:
         state = control_step(k + 1, references, follows, targets, rows, gather, bounds, levels, model, data, qpos,
-                             dt, velocity)
+                             dt, velocity, contacts)
         if state.status != DONE:
             return k, state
         for i in range(qpos.size):

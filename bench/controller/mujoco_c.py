@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 import mujoco
+import numpy as np
 from llvmlite import binding as llvm
 from numba import config, njit, types
 
@@ -41,31 +42,35 @@ def _library() -> Path | None:
     return found[0] if found else None
 
 
-def _functions() -> tuple[Any, Any, Any] | None:
-    """``mj_integratePos``, ``mj_kinematics``, ``mj_comPos`` as external symbols of numba's JIT
-    linker (pointers passed as integers, as x86-64 and AArch64 pass both alike), or through
-    ctypes under ``NUMBA_DISABLE_JIT=1``; None without the library."""
+def _functions() -> tuple[Any, Any, Any, Any] | None:
+    """``mj_integratePos``, ``mj_kinematics``, ``mj_comPos``, ``mj_jacSite`` as external symbols
+    of numba's JIT linker (pointers passed as integers, as x86-64 and AArch64 pass both alike),
+    or through ctypes under ``NUMBA_DISABLE_JIT=1``; None without the library."""
     library = _library()
     if library is None:
         return None
     if config.DISABLE_JIT:  # type: ignore[attr-defined]
         lib = ctypes.CDLL(str(library))
-        integrate_pos, kinematics, com_pos = lib.mj_integratePos, lib.mj_kinematics, lib.mj_comPos
+        integrate_pos, kinematics, com_pos, jac_site = (lib.mj_integratePos, lib.mj_kinematics, lib.mj_comPos,
+                                                        lib.mj_jacSite)
         integrate_pos.argtypes = (ctypes.c_size_t, ctypes.c_size_t, ctypes.c_size_t, ctypes.c_double)
         kinematics.argtypes = com_pos.argtypes = (ctypes.c_size_t, ctypes.c_size_t)
-        for function in (integrate_pos, kinematics, com_pos):
+        jac_site.argtypes = (ctypes.c_size_t, ctypes.c_size_t, ctypes.c_size_t, ctypes.c_size_t, ctypes.c_int)
+        for function in (integrate_pos, kinematics, com_pos, jac_site):
             function.restype = None
-        return integrate_pos, kinematics, com_pos
+        return integrate_pos, kinematics, com_pos, jac_site
     llvm.load_library_permanently(str(library))
     pair = types.void(types.uintp, types.uintp)
     return (types.ExternalFunction("mj_integratePos", types.void(types.uintp, types.uintp, types.uintp,
                                                                  types.float64)),
-            types.ExternalFunction("mj_kinematics", pair), types.ExternalFunction("mj_comPos", pair))
+            types.ExternalFunction("mj_kinematics", pair), types.ExternalFunction("mj_comPos", pair),
+            types.ExternalFunction("mj_jacSite", types.void(types.uintp, types.uintp, types.uintp, types.uintp,
+                                                            types.intc)))
 
 
 _FUNCTIONS = _functions()
 if _FUNCTIONS is not None:
-    _INTEGRATE_POS, _KINEMATICS, _COM_POS = _FUNCTIONS
+    _INTEGRATE_POS, _KINEMATICS, _COM_POS, _JAC_SITE = _FUNCTIONS
 
 
 def available(model: mujoco.MjModel, data: mujoco.MjData) -> bool:
@@ -87,3 +92,48 @@ def integrate(model, data, qpos, dq, dt, velocity):
     _INTEGRATE_POS(model, qpos.ctypes.data, velocity.ctypes.data, dt)
     _KINEMATICS(model, data)
     _COM_POS(model, data)
+
+
+@njit(cache=True)
+def hold_contacts(model, data, qpos, sites, site_xpos, site_xmat, pos0, rot0, jac, err, delta, tol, max_iter):
+    """Put the contact sites back on their poses: Gauss-Newton steps on the configuration until
+    every site's position (m) and rotation (rad) error is at most `tol`, at most `max_iter`
+    steps; returns the steps taken.
+
+    Why: the controller integrates a velocity whose contact rows are zero, J dq = 0, but the
+    contact's pose is nonlinear in q, so each control step leaves a second-order error,
+    ~ |dq|² times the legs' curvature (about 1e-5 m at the velocity limit), which the next
+    step's contact rows only trade for their own. A held contact is an equality on the
+    configuration, f(q) = f(q0): this projects onto it. Each step is the minimum-norm
+    correction δ = −Jᵀ (J Jᵀ)⁻¹ e over the sites' stacked 6-row Jacobians (``mj_jacSite``,
+    world frame), so it moves only the dofs the contacts depend on (floating base and legs),
+    and converges quadratically: one step leaves ~1e-10 m.
+
+    Args: `model`, `data`, `qpos` as for `integrate`, its kinematics up to date; `sites` (c,)
+    site ids; ``site_xpos`` (nsite, 3) and ``site_xmat`` (nsite, 9) the data's own arrays;
+    `pos0` (c, 3) and `rot0` (c, 3, 3) the poses to hold (world frame); `jac` (6c, nv), `err`
+    (6c,) and `delta` (nv,) work arrays.
+    """
+    for step in range(max_iter + 1):
+        worst = 0.0
+        for c in range(sites.size):
+            s = sites[c]
+            for a in range(3):
+                err[6 * c + a] = site_xpos[s, a] - pos0[c, a]
+            # rotation error as the vee of the skew part of R R0ᵀ (sin θ times the axis, world frame)
+            m = site_xmat[s].reshape(3, 3) @ rot0[c].T
+            err[6 * c + 3] = 0.5 * (m[2, 1] - m[1, 2])
+            err[6 * c + 4] = 0.5 * (m[0, 2] - m[2, 0])
+            err[6 * c + 5] = 0.5 * (m[1, 0] - m[0, 1])
+            for a in range(6):
+                worst = max(worst, abs(err[6 * c + a]))
+        if worst <= tol or step == max_iter:
+            return step
+        for c in range(sites.size):
+            _JAC_SITE(model, data, jac[6 * c:6 * c + 3].ctypes.data, jac[6 * c + 3:6 * c + 6].ctypes.data, sites[c])
+        y = np.linalg.solve(jac @ jac.T, err)
+        delta[:] = -(jac.T @ y)
+        _INTEGRATE_POS(model, qpos.ctypes.data, delta.ctypes.data, 1.0)
+        _KINEMATICS(model, data)
+        _COM_POS(model, data)
+    return max_iter

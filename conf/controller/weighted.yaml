@@ -4,4 +4,4 @@ defaults:
   - hqp
   - _self_
 _target_: bench.controller.controller.WeightedController
-level_weights: [10.0, 1.0, 0.1]
+level_weights: [100.0, 10.0, 1.0, 0.1]   # the feet, head + waist, hands + CoM, posture

@@ -28,7 +28,7 @@ def test_mujoco_c_integrate_is_minks_update(problem_r1):
         for k in range(1, 151):
             ctl.prepare(refs, k)
             dq = ctl.hierarchy.solve(ctl.levels_view, ctl.limit_rows)
-            ctl.integrate(dq)
+            ctl.configuration.integrate_inplace(dq / ctl.dt, ctl.dt)  # mink's update alone (no contacts held)
             mujoco_c.integrate(twin.model._address, twin.data._address, twin.data.qpos, dq, ctl.dt, velocity)
             for name in STATE:
                 assert np.array_equal(getattr(ctl.configuration.data, name), getattr(twin.data, name)), (k, name)

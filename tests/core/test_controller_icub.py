@@ -6,6 +6,7 @@ from hydra.utils import instantiate
 
 from bench.config import load_config
 from bench.controller.cascade import Cascade
+from bench.controller.controller import fallback_solvers
 from bench.controller.rows import COM, FRAME, POSITION, PYTHON
 from bench.controller.tasks import FrameTask, PythonTask
 from bench.pipeline import build
@@ -56,10 +57,14 @@ def test_level_two_never_degrades_level_one(mid_squat, name):
     assert np.all(G @ x12 <= h + 1e-6)
     # level 2 is better served by the two-level solution than by level 1's alone
     assert np.linalg.norm(A2 @ x12 - b2) <= np.linalg.norm(A2 @ x1 - b2) + 1e-9
-    # and the posture level below S1 leaves both S1 levels where they were
-    x123 = cascade.solve_arrays(levels, G=G, h=h)
-    assert np.linalg.norm(A1 @ x123 - b1) == pytest.approx(r1_alone, abs=1e-6)
-    assert np.linalg.norm(A2 @ x123 - b2) == pytest.approx(np.linalg.norm(A2 @ x12 - b2), abs=1e-6)
+    # and the levels below (the hands and CoM of S1, the posture) leave both where they were;
+    # the posture's level is near-degenerate here, so it may need the controller's fallbacks
+    fallback = fallback_solvers(load_config().controller.fallback)
+    x_all = Cascade(nv, solver, regularization=1e-6, closed_form=False, fallback=fallback).solve_arrays(
+        levels, G=G, h=h)
+    assert len(levels) == 4
+    assert np.linalg.norm(A1 @ x_all - b1) == pytest.approx(r1_alone, abs=1e-6)
+    assert np.linalg.norm(A2 @ x_all - b2) == pytest.approx(np.linalg.norm(A2 @ x12 - b2), abs=1e-6)
 
 
 def test_hqp_and_weighted_run_the_same_roll_out():
@@ -297,13 +302,14 @@ def test_a_fragile_backend_finishes_the_roll_out_through_the_fallback():
 
 
 def test_a_level_daqp_stalls_on_goes_to_quadprog():
-    """At s2's start DAQP (primal_tol 1e-9) finds no solution for a near-degenerate level 3
-    at t = 3.06 s, and neither does DAQP again nor the active-set re-solve: with the default
-    fallbacks quadprog solves it and the roll-out finishes; with DAQP alone it fails there."""
+    """At s2's start under v2's stack and servos (the default stack has no such level at the
+    starts) DAQP (primal_tol 1e-9) finds no solution for a near-degenerate level 3 at t = 3.06 s,
+    and neither does DAQP again nor the active-set re-solve: with the default fallbacks quadprog
+    solves it and the roll-out finishes; with DAQP alone it fails there."""
     daqp_only = "controller.fallback=[{_target_: bench.controller.qp.DaqpSolver, primal_tol: 1.0e-09}]"
     outcomes = {}
     for name, extra in (("default", []), ("daqp_only", [daqp_only])):
-        problem = build(load_config(["init=s2", *extra]))[0]
+        problem = build(load_config(["init=s2", "controller=hqp_v2", "robot.servo_law=pd", *extra]))[0]
         outcomes[name] = problem.simulate(problem.x0)
     assert outcomes["default"].record.failure is None
     assert outcomes["default"].record.info.get("qp_fallbacks", 0) > 0
