@@ -27,20 +27,25 @@ from bench.rollout import EarlyStop, GraspRegion, Rollout
 DEMO_DIR = Path(__file__).parent / "data" / "demos"
 
 
-def resolve_demo(path: str) -> Path:
+def resolve_demo(path: str, demos_dir: str | Path | None = None) -> Path:
     """A demonstration file: as given (absolute or relative to the working directory), else
-    one of the embedded files in bench/data/demos."""
+    the file of that name in `demos_dir` (the config's ``demos_dir``: e.g. the embedded set
+    generated for another grasp target), else one of the embedded files in bench/data/demos."""
     p = Path(path).expanduser()
     if p.is_file() or p.is_absolute():
         return p
-    embedded = DEMO_DIR / p
-    return embedded if embedded.is_file() else p
+    for folder in ([Path(demos_dir).expanduser()] if demos_dir else []) + [DEMO_DIR]:
+        if (folder / p).is_file():
+            return folder / p
+    return p
 
 
-def load_demos(paths: Sequence[str]) -> list[Recording]:
+def load_demos(paths: Sequence[str], demos_dir: str | Path | None = None) -> list[Recording]:
     if not paths:
         raise BenchError("init.paths: expected at least one demonstration file")
-    return [read_mvnx(resolve_demo(str(p))) for p in paths]
+    if demos_dir and not Path(demos_dir).expanduser().is_dir():
+        raise BenchError(f"demos_dir: expected a folder of demonstration files, got {demos_dir}")
+    return [read_mvnx(resolve_demo(str(p), demos_dir)) for p in paths]
 
 
 def human_limbs(recording: Recording, limbs: Mapping[str, Sequence[str]]) -> dict[str, float]:
@@ -153,7 +158,7 @@ def build(cfg: DictConfig) -> tuple[LiftProblem, dict[str, Any]]:
     task = cfg.task
     region = GraspRegion(**cast(dict[str, Any], OmegaConf.to_container(task.grasp_region)))
     rollout = Rollout(robot, controller, region, early_stop(task))
-    recordings = load_demos(list(cfg.init.paths))
+    recordings = load_demos(list(cfg.init.paths), cfg.get("demos_dir"))
     rt = cfg.retarget
     promps, k_used = fit_references(
         recordings, robot, cast(dict[str, list[str]], OmegaConf.to_container(rt.human_limbs)), robot.limbs,

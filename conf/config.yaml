@@ -9,6 +9,7 @@ defaults:
   - _self_
 
 seed: 0
+demos_dir: null            # a folder whose demonstration files replace the embedded ones of the same name
 
 promp:                     # Eqs. 5-9
   n_basis: 5
