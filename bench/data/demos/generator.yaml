@@ -66,9 +66,11 @@ box:
   mass: 1.0               # kg; not part of the written body CoM, neglected in the balance
 
 grasp:                    # where the hands go: the robot's box, mapped into the human's frame
-  robot_target: {x: 0.20, z: 0.25}   # m, world: the robot's palm point at the grasp, fixed before any
-                                     # result was seen: 0.05 m inside the grasp region of Eqs. 15-16
-                                     # (x > 0.15, z < 0.30) in both X and Z
+  robot_target: {x: 0.20, z: 0.2696} # m, world: the robot's palm point at the grasp, fixed from the reach
+                                     # before any roll-out at it was seen: X = 0.20, Z halfway between the
+                                     # grasp threshold 0.30 (Eqs. 15-16) and the lowest palm Z the default
+                                     # stack can reach at X = 0.20, 0.2392 (bench.reach.grasp_target;
+                                     # docs/results/reach.md)
   robot_overrides: []     # bench config overrides for the robot whose start and ratio map it (Eq. 10)
   elbow_flexion: 10.0     # deg, estimate: the arms reach the box nearly straight
   pelvis_drop_range: [0.0, 0.6]       # m, where the solvers look for the pelvis drop (the legs' reach)
