@@ -44,6 +44,7 @@ def evaluate_initial(init: str, overrides: list[str]) -> dict:
         row["waist_drop_at_grasp"], row["palm_drop_at_grasp"] = diag["waist_drop_at_grasp"], diag["palm_drop_at_grasp"]
         row["palm_z_below_threshold"] = diag["palm_z_below_threshold"]
         row.update({f"F_{group}": f for group, f in diag["F_by_group"].items()})
+        row.update({key: diag[key] for key in PLAN if key in diag})
     row["failure"] = rec.failure or ""
     row["stopped"] = rec.stopped or ""
     row["wall_s"] = time.perf_counter() - t0
@@ -51,6 +52,8 @@ def evaluate_initial(init: str, overrides: list[str]) -> dict:
 
 
 MARGINS = ("g_standing_height", "g_standing_tilt", "g_grasp", "g_return")
+# the plan (the controller's kinematic copy) and the servos' sag against it (bench/diagnostics.py)
+PLAN = ("plan_sole_drift_max", "plan_com_support_margin_min", "plan_palm_z_min", "palm_sag_max", "torso_sag_max")
 
 
 def markdown(df: pd.DataFrame) -> str:
@@ -62,12 +65,16 @@ def markdown(df: pd.DataFrame) -> str:
     physics = [c for c in ("init", "torso_pitch_max_deg", "knee_flexion_at_grasp_deg", "waist_drop_at_grasp",
                            "palm_drop_at_grasp",
                            "palm_z_below_threshold", "stop_torque_share", "joints_at_stop") if c in df]
+    plan = [c for c in ("init", "min_palm_z", *PLAN) if c in df]
     if len(physics) > 1:
         groups = df[[c for c in df if c.startswith("F_") and c != "F_initial"]]
         share = (100 * groups.div(df["F_initial"], axis=0)).round(1)
         share.columns = [f"{c[2:]} %" for c in groups]
         parts += ["## How each start reaches the box, and where its effort goes\n",
                   pd.concat([df[physics], share], axis=1).to_markdown(index=False, floatfmt=".3f"), ""]
+    if len(plan) > 2:
+        parts += ["## The plan and the servos' sag (m, rad; sag while holding the box at the end)\n",
+                  df[plan].to_markdown(index=False, floatfmt=".4g"), ""]
     return "\n".join(parts)
 
 
