@@ -48,7 +48,7 @@ def plan_series(model: mujoco.MjModel, sites: Mapping[str, str], plan_qpos: np.n
     palms_id = [model.site(sites[r]).id for r in ("l_hand", "r_hand")]
     drift, rotation, margin = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
     palms = np.full((n, 2, 3), np.nan)
-    start_pos = start_rot = polygon = None
+    start: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # the soles' positions, rotations, polygon
     for k in range(n):
         if not np.all(np.isfinite(plan_qpos[k])):
             continue
@@ -56,8 +56,9 @@ def plan_series(model: mujoco.MjModel, sites: Mapping[str, str], plan_qpos: np.n
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
         pos, rot = data.site_xpos[soles].copy(), data.site_xmat[soles].reshape(-1, 3, 3).copy()
-        if start_pos is None:
-            start_pos, start_rot, polygon = pos, rot, support_polygon(model, data)
+        if start is None:
+            start = pos, rot, support_polygon(model, data)
+        start_pos, start_rot, polygon = start
         drift[k] = np.linalg.norm(pos - start_pos, axis=1).max()
         # angle of R0ᵀR: arccos((trace - 1) / 2), clipped against rounding
         cos = (np.einsum("sij,sij->s", start_rot, rot) - 1.0) / 2.0

@@ -537,8 +537,9 @@ def control_step(k, references, follows, targets, rows, gather, bounds, levels, 
 def control_steps(k0, k1, out, references, follows, targets, rows, gather, bounds, levels, model, data,
                   qpos, dt, velocity, contacts):
     """Control periods k0..k1-1 (k1 > k0) in one compiled call, each a `control_step` toward the
-    references at instant k + 1, the copy's configuration after it (qpos) into ``out[k - k0]``. Why: called from Python, a step pays numba's unboxing of its ~70 arguments and
-    boxing of the cascade's state, about as much as its rows and update cost. Stops at the
+    references at instant k + 1, the copy's configuration after it (qpos) into ``out[k - k0]``.
+    Why: called from Python, a step pays numba's unboxing of its ~70 arguments and boxing of the
+    cascade's state, about as much as its rows and update cost. Stops at the
     first period whose levels are not all done (the cascade's to resume; the copy not moved):
     returns (that period, its state), or (k1, the last period's state)."""
     k = k0
