@@ -26,8 +26,9 @@ import os
 import re
 from pathlib import Path
 
-# Read from the source text (a full parse of the kernels costs ~25 ms, on every import): a
-# decorator line with cache=True, and the module-level imports, parenthesized ones included.
+# Read from the source text, not parsed (a full parse of the kernels would be paid on every
+# import; docs/performance.md): a decorator line with cache=True, and the module-level imports,
+# parenthesized ones included.
 CACHED = re.compile(r"^@[\w.]+\(.*\bcache\s*=\s*True", re.MULTILINE)
 FROM_IMPORT = re.compile(r"^from\s+([\w.]+)\s+import\s+(\([^)]*\)|[^\n]*)", re.MULTILINE)
 IMPORT = re.compile(r"^import\s+([^\n]*)", re.MULTILINE)

@@ -4,7 +4,7 @@
 for each palm X of a grid (conf/reach.yaml), the lowest height both palms can reach together,
 solved as a nonlinear program on the project's own robot model, with and without a cap on the
 torso pitch, with the hands' Y as the stack treats it and with it held. `grasp_target` turns
-the result into issue 24's grasp target (X = 0.20 m, Z halfway between the grasp threshold and
+the result into the task's grasp target (X = 0.20 m, Z halfway between the grasp threshold and
 the lowest reachable palm Z there).
 
 Units: metres and radians (degrees where named). World frame: X forward, Y left, Z up, origin
@@ -647,13 +647,13 @@ def lowest_palm_z(reach: Reach, x: float, variant: Variant | None = None) -> Sol
 
 def grasp_target(config: DictConfig | None = None, settings: DictConfig | None = None,
                  reach: Reach | None = None) -> tuple[float, float]:
-    """Issue 24's grasp target (m, world): X = ``reach.grasp_x`` (0.20), Z halfway between the
+    """The task's grasp target (m, world): X = ``reach.grasp_x`` (0.20), Z halfway between the
     grasp threshold ``task.grasp_region.z_max`` (0.30) and the lowest palm Z reachable at that X
     (the stack's hand axes, torso free), for the run config `config` (default: the default one).
 
     Raises:
         BenchError: the reach leaves less than ``reach.min_room`` (0.02 m) below the threshold
-            (issue 24: then no target is placed), or no solution verifies.
+            (then no target is placed), or no solution verifies.
     """
     config = load_config() if config is None else config
     settings = load_settings() if settings is None else settings

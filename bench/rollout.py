@@ -13,8 +13,8 @@ periods ahead of the physics, block by block (the controller's `plan`), and play
 period. The record is the same, bit for bit, for any block size (tested): only the order of the
 work changes. Why: the strict controller runs a block's steps in one compiled call, where a call
 per step pays, each time, about as much to hand its arguments over as its rows and update cost
-(docs/performance.md, 24 Dec). A roll-out that stops early wastes at most one block's steps,
-which are left out of the record.
+(docs/performance.md, "a block of control steps in one compiled call"). A roll-out that stops
+early wastes at most one block's steps, which are left out of the record.
 
 Early stop (`EarlyStop`): a roll-out whose root has tilted past `tilt` or sunk below
 `root_height` — both beyond the standing constraints' limits, whose margins are running

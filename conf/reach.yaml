@@ -9,12 +9,12 @@
 reach:
   x: {start: 0.15, stop: 0.30, step: 0.01}   # m, the palm X grid (both palms), ends included
   com_margin: 0.01         # m the whole-body CoM's ground projection keeps inside the support
-                           # polygon (issue 24: "CoM >= 1 cm inside the support")
+                           # polygon (the task asks "CoM >= 1 cm inside the support")
   support_geoms: [l_sole_box, r_sole_box]    # MuJoCo geoms whose bottom faces' hull is the support
   hands: [l_hand, r_hand]  # the palm roles (sites) and the controller's tasks of the same names
   torso_joint: torso_pitch
   torso_cap_deg: 30.0      # the capped variant: torso_pitch <= this (a straight-back squat)
-  grasp_x: 0.20            # m, the grasp target's X (issue 24, item 4)
+  grasp_x: 0.20            # m, the grasp target's X (docs/results/reach.md)
   min_room: 0.02           # m the reach must leave below task.grasp_region.z_max for a target
                            # to be placed halfway (half of it is the target's spare, >= 1 cm)
   spare: 0.01              # m the test asks between the lowest reachable Z and the target's Z

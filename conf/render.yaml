@@ -22,7 +22,7 @@ render:
     three_quarter: {lookat: [0.1, 0.0, 0.5], distance: 1.9, azimuth: 125.0, elevation: -12.0}
     front: {lookat: [0.1, 0.0, 0.5], distance: 1.9, azimuth: 180.0, elevation: -8.0}
   fovy: 45.0                 # deg, vertical field of view
-  shadows: false             # Mesa llvmpipe: a 320x240 frame takes ~4 ms without shadows, several times more with
+  shadows: false             # Mesa llvmpipe renders a frame several times slower with shadows (docs/performance.md)
   reflection: false
   skybox: false
   background: [1.0, 1.0, 1.0]        # RGB 0-1 behind the scene (skybox off)

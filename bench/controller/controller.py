@@ -559,7 +559,8 @@ def control_steps(k0, k1, out, references, follows, targets, rows, gather, bound
 def joint_bounds(q, joint_qpos, q_low, q_high, gain, dq_max, lo_out, hi_out):
     """The joints' dq bounds (rad per control period, see `StackController.joint_bounds`), lb
     into ``lo_out`` and ub into ``hi_out``, for the joints at qpos addresses `joint_qpos`.
-    Compiled: in NumPy these are ~8 small calls (~9 µs) per control step."""
+    Compiled: in NumPy these are ~8 small calls per control step, each paying more dispatch than
+    arithmetic (docs/performance.md)."""
     for i in range(joint_qpos.size):
         qi = q[joint_qpos[i]]
         hi = min(gain * (q_high[i] - qi), dq_max[i])

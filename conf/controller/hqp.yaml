@@ -30,10 +30,10 @@ limit_gain: 0.5          # mink ConfigurationLimit gain (fraction of the distanc
 damping: 1.0e-06         # Tikhonov term of every QP (rad^2)
 # A level the QP backend (solver=) fails is re-solved by the `fallback` solvers, in order, the
 # first answer kept: quadprog (Goldfarb-Idnani), which solves the near-degenerate levels on
-# which DAQP stalls at primal_tol 1e-9 (s2, docs/findings.md 2026-12-16), then DAQP, which
-# solves those quadprog rejects (r1's). null: none, and only the cascade's active-set re-solve
-# stands between a backend failure and the end of the roll-out. Roll-outs record how many
-# levels fell back (qp_fallbacks).
+# which DAQP stalls at primal_tol 1e-9 (s2; docs/findings.md, "DAQP stalls on a level of s2"),
+# then DAQP, which solves those quadprog rejects (r1's). null: none, and only the cascade's
+# active-set re-solve stands between a backend failure and the end of the roll-out. Roll-outs
+# record how many levels fell back (qp_fallbacks).
 fallback:
   - {_target_: bench.controller.qp.QpsolversSolver, name: quadprog}
   - {_target_: bench.controller.qp.DaqpSolver, primal_tol: 1.0e-09}

@@ -2,9 +2,9 @@
 # eps_rel (its defaults, 1e-3, leave errors of ~1e-1 in x), polishing (re-solves the equality
 # QP on the detected active set, exact when that set is right; "polish" before osqp 1.0) and
 # more iterations than the default 4000 to reach 1e-8. A first step size rho = 0.01 (default
-# 0.1) converges 2-5x faster on the cascade's levels (2-level iCub cascade, measured: 1.6 ms
-# instead of 8.5 ms with bounds binding at level 2, 9 ms instead of 21 ms from level 1); where
-# ADMM still stalls, the controller's fallback solver takes over. Still the slowest backend.
+# 0.1) converges 2-5x faster on the cascade's levels (a 2-level iCub cascade, with bounds
+# binding and without: docs/performance.md); where ADMM still stalls, the controller's
+# fallback solver takes over. Still the slowest backend.
 # raise_error: false reports a failure as "no solution" and silences osqp's warning that this
 # default will change. OSQP prints "Polishing not needed" when no constraint is active.
 _target_: bench.controller.qp.QpsolversSolver
