@@ -13,7 +13,7 @@
 - ``trajectory.csv`` and, when the best point's roll-out is given, ``trajectory_best.csv``
   (`trajectory_frame`); compressed (``.csv.gz``, 7 significant digits) for the grid.
 
-These names and columns are a contract (README, docs/table2.md): add, never rename.
+These names and columns are a contract (docs/outputs.md, docs/table2.md): add, never rename.
 """
 
 from __future__ import annotations
