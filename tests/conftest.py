@@ -19,3 +19,11 @@ def problem_r1():
     from bench.pipeline import build
 
     return build(load_config(["init=r1"]))[0]
+
+
+@pytest.fixture(scope="session")
+def problem_s1():
+    """A start that is feasible at the v3 defaults (r1's falls ~2.5 s in, docs/findings.md)."""
+    from bench.pipeline import build
+
+    return build(load_config(["init=s1"]))[0]

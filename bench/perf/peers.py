@@ -9,9 +9,10 @@ for `steps` control steps; per step we time its solve and kinematics update, and
 joint angles. Rows: µs per control step (median, p90), the stack it ran (written out), and the
 largest difference of its joint trajectory from ours (rad, over joints and steps).
 
-- ours: `HQPController.step` (tasks, the strict three-level cascade, integration);
-- mink: `mink.solve_ik` on our tasks as one weighted QP (levels weighted 1, 1e-2, 1e-4: the
-  soft stack closest to ours), mink's limits, DAQP;
+- ours: `HQPController.step` (tasks, the strict cascade of the configured stack, integration);
+- mink: `mink.solve_ik` on our tasks as one weighted QP (each level weighted 100 times the one
+  below it, the lowest 1e-4: 1e2, 1, 1e-2, 1e-4 for the default stack's four levels, the soft
+  stack closest to ours), mink's limits, DAQP;
 - placo (Rhoban; C++ on pinocchio): feet, neck, root orientation and height `hard`; hands and
   CoM `soft` (weight 1); posture `soft` (1e-3); our joint ranges less margins, 3 rad/s, the
   wrists masked (held, as ours). By default, and with ``sparse_elimination`` on. placo wants
@@ -57,8 +58,14 @@ def ours(problem, steps: int) -> tuple[dict[str, Any], np.ndarray]:
         steps_q.append(ctl.step(refs, k))
         times.append(time.perf_counter() - t0)
     q = np.array(steps_q)
-    return _summary(times, q, q, "strict: (l_foot + r_foot + head + waist) / (l_hand + r_hand + com) / posture; "
+    return _summary(times, q, q, f"strict: {ctl.stack}; "
                     "joint ranges less margins, 3 rad/s, wrists held; damped cascade, DAQP"), q
+
+
+def level_weights(n_levels: int) -> tuple[float, ...]:
+    """The soft stack's weight per strict level, highest first: 100 times the level below, the
+    lowest 1e-4 (three levels: 1, 1e-2, 1e-4), so the lowest stays 100 times the default damping (1e-6)."""
+    return tuple(10.0 ** (2 * (n_levels - 1 - i) - 4) for i in range(n_levels))
 
 
 def mink_peer(problem, steps: int, ours_q: np.ndarray) -> dict[str, Any]:
@@ -68,7 +75,7 @@ def mink_peer(problem, steps: int, ours_q: np.ndarray) -> dict[str, Any]:
     ctl = problem.rollout.controller
     refs = problem.references(problem.x0)
     ctl.reset(problem.robot.qpos0)
-    weights = (1.0, 1e-2, 1e-4)
+    weights = level_weights(len(ctl.levels))
     tasks, saved = [], []
     for weight, level in zip(weights, ctl.levels, strict=True):
         for task in level:
@@ -92,8 +99,8 @@ def mink_peer(problem, steps: int, ours_q: np.ndarray) -> dict[str, Any]:
     finally:
         for task, cost in saved:
             task.cost = cost
-    return _summary(times, ours_q, np.array(q), "soft: our tasks weighted 1 / 1e-2 / 1e-4 by level in one QP; "
-                    "mink's ConfigurationLimit and VelocityLimit; DAQP")
+    return _summary(times, ours_q, np.array(q), "soft: our tasks weighted " + " / ".join(f"{w:g}" for w in weights)
+                    + " by level in one QP; mink's ConfigurationLimit and VelocityLimit; DAQP")
 
 
 def placo_peer(problem, steps: int, ours_q: np.ndarray, sparse: bool) -> dict[str, Any]:

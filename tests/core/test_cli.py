@@ -108,7 +108,8 @@ def test_help_prints_usage_and_the_config_groups(flag, tmp_path):
     proc = bench(flag, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith("usage: python -m bench")
-    for line in ("optimizer=  ags, ccmaes, cmaes, cobyla, none", "controller= hqp, hqp_s1, weighted", "examples:"):
+    for line in ("optimizer=  ags, ccmaes, cmaes, cobyla, none", "controller= hqp, hqp_s1, hqp_v2, weighted",
+                 "examples:"):
         assert line in proc.stdout
     assert not list(tmp_path.iterdir())  # no run directory
 

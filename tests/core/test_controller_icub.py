@@ -301,15 +301,34 @@ def test_a_fragile_backend_finishes_the_roll_out_through_the_fallback():
     assert "controller failed" in outcomes["bare"].record.failure
 
 
-def test_a_level_daqp_stalls_on_goes_to_quadprog():
-    """At s2's start under v2's stack and servos (the default stack has no such level at the
-    starts) DAQP (primal_tol 1e-9) finds no solution for a near-degenerate level 3 at t = 3.06 s,
-    and neither does DAQP again nor the active-set re-solve: with the default fallbacks quadprog
-    solves it and the roll-out finishes; with DAQP alone it fails there."""
+@pytest.fixture(scope="module")
+def v2_demos(tmp_path_factory):
+    """v2's demonstrations: the generator's own parameters with v2's grasp target (0.20, 0.25)
+    (as tools/ablation_v3.py regenerates them; the embedded set is v3's target)."""
+    from omegaconf import OmegaConf
+
+    from bench.demos.generator import CONFIG_PATH, generate
+
+    folder = tmp_path_factory.mktemp("demos_v2")
+    params = OmegaConf.load(CONFIG_PATH)
+    params.grasp.robot_target = {"x": 0.20, "z": 0.25}
+    config = folder / "generator.yaml"
+    OmegaConf.save(params, config)
+    generate(folder, config)
+    return folder
+
+
+def test_a_level_daqp_stalls_on_goes_to_quadprog(v2_demos):
+    """At s2's start under v2's configuration (stack, servos and demonstrations; the default
+    stack has no such level at the starts) DAQP (primal_tol 1e-9) finds no solution for a
+    near-degenerate level 3 at t = 3.06 s, and neither does DAQP again nor the active-set
+    re-solve: with the default fallbacks quadprog solves it and the roll-out finishes; with DAQP
+    alone it fails there."""
     daqp_only = "controller.fallback=[{_target_: bench.controller.qp.DaqpSolver, primal_tol: 1.0e-09}]"
+    v2 = ["controller=hqp_v2", "robot.servo_law=pd", f"demos_dir={v2_demos}"]
     outcomes = {}
     for name, extra in (("default", []), ("daqp_only", [daqp_only])):
-        problem = build(load_config(["init=s2", "controller=hqp_v2", "robot.servo_law=pd", *extra]))[0]
+        problem = build(load_config(["init=s2", *v2, *extra]))[0]
         outcomes[name] = problem.simulate(problem.x0)
     assert outcomes["default"].record.failure is None
     assert outcomes["default"].record.info.get("qp_fallbacks", 0) > 0

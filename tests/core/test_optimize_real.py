@@ -15,7 +15,11 @@ def _run(overrides, budget, seed=0):
 
 
 def test_cobyla_lowers_F_on_a_feasible_start():
-    result = _run(["init=r1", "optimizer=cobyla"], budget=12)
+    """s1's start (feasible at v3; r1's falls). At NLopt's default initial step (about a quarter
+    of the bounds' range) every point after the start is infeasible on s1 and `all` at K = 12
+    (as on the stoops at K = 500 in v2, docs/findings.md, 24 Dec), so the test sets an initial
+    step of 0.005, from which all 12 points are feasible and F falls by ~2.5 %."""
+    result = _run(["init=s1", "optimizer=cobyla", "+optimizer.initial_step=0.005"], budget=12)
     assert result.feasible_initial and result.feasible_best
     assert result.F_best < result.F_initial
     assert 0 < result.improvement < 1

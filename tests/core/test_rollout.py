@@ -6,29 +6,30 @@ import pytest
 
 
 @pytest.fixture(scope="module")
-def start(problem_r1):
-    return problem_r1.simulate(problem_r1.x0)
+def start(problem_s1):
+    """s1's start: feasible and complete at the v3 defaults (r1's falls ~2.5 s in)."""
+    return problem_s1.simulate(problem_s1.x0)
 
 
-def test_same_point_same_result_bit_for_bit(problem_r1, start):
-    again = problem_r1.simulate(problem_r1.x0)
+def test_same_point_same_result_bit_for_bit(problem_s1, start):
+    again = problem_s1.simulate(problem_s1.x0)
     assert again.evaluation.f == start.evaluation.f
     np.testing.assert_array_equal(again.evaluation.g, start.evaluation.g)
     np.testing.assert_array_equal(again.record.torque, start.record.torque)
 
 
-def test_box_attached_once_at_the_first_grasp_instant(problem_r1, start):
+def test_box_attached_once_at_the_first_grasp_instant(problem_s1, start):
     rec = start.record
     k = rec.grasp_step
     assert k is not None
     assert np.all(rec.payload[:k] == 0.0) and np.all(rec.payload[k:] == pytest.approx(1.0))
-    region = problem_r1.constraints.region
+    region = problem_s1.constraints.region
     inside = (rec.palms[..., 0] > region.x_min).all(axis=1) & (rec.palms[..., 2] < region.z_max).all(axis=1)
     assert inside[k] and not inside[:k].any()
 
 
 def test_feasible_start_has_every_margin_negative(start):
-    assert start.evaluation.feasible
+    assert start.evaluation.feasible and start.record.stopped is None and start.record.failure is None
     assert all(v < 0 for v in start.margins.values())
     assert np.isfinite(start.evaluation.f) and start.evaluation.f > 0
 
@@ -63,7 +64,7 @@ def test_return_margin_alone_when_the_return_height_is_out_of_reach():
     from bench.config import load_config
     from bench.pipeline import build
 
-    p = build(load_config(["init=r1", "task.grasp_region.return_z=0.9"]))[0]
+    p = build(load_config(["init=s1", "task.grasp_region.return_z=0.9"]))[0]  # s1: feasible at v3
     out = p.simulate(p.x0)
     assert out.margins["return"] > 0.3  # the palms end near 0.5 m: ~0.4 m short
     assert out.margins["grasp"] < 0 and out.margins["standing_height"] < 0 and out.margins["standing_tilt"] < 0
@@ -78,7 +79,7 @@ def dive(problem_r1):
     return x
 
 
-def test_a_fall_is_ended_early_and_stays_infeasible(problem_r1, dive):
+def test_a_fall_is_ended_early_and_stays_infeasible(problem_r1, dive, start):
     from bench.config import load_config
     from bench.pipeline import build
 
@@ -108,8 +109,7 @@ def test_a_fall_is_ended_early_and_stays_infeasible(problem_r1, dive):
     motor_only = full.record.torque  # the full fall's motor effort never exceeds the limits
     assert cut.evaluation.f >= problem_r1.cost(np.vstack([rec.torque[:n] + rec.limit_torque[:n], motor_only[n:]]),
                                                limits, problem_r1.robot.joints)
-    start = problem_r1.simulate(problem_r1.x0)
-    assert cut.evaluation.f > start.evaluation.f
+    assert start.evaluation.feasible and cut.evaluation.f > start.evaluation.f  # dearer than a feasible lift (s1's)
 
 
 @pytest.mark.parametrize("override, key", [("task.early_stop.tilt=0.3", "task.early_stop.tilt"),
@@ -174,9 +174,11 @@ def test_a_stops_torque_is_charged_with_its_sign(problem_r1):
     assert np.all(np.abs(net) < 0.2 * np.abs(motor))
 
 
-def test_held_joints_never_move_in_the_controller(problem_r1, start):
-    """controller.velocity_limits holds the wrists (speed 0): their references stay where they began."""
-    joints = list(problem_r1.robot.joints)
+def test_held_joints_never_move_in_the_controller(problem_s1, start):
+    """controller.velocity_limits holds the wrists (speed 0): their references stay where they
+    began, over a whole episode (s1's start: it completes)."""
+    assert start.record.stopped is None and start.record.n_simulated == len(start.record.torque)
+    joints = list(problem_s1.robot.joints)
     wrists = [joints.index(j) for j in joints if "wrist" in j]
     np.testing.assert_array_equal(start.record.ctrl[:, wrists], start.record.ctrl[:1, wrists].repeat(len(start.record.ctrl), 0))
 
@@ -208,7 +210,8 @@ def test_the_record_does_not_depend_on_how_far_the_controller_runs_ahead(case, d
     monkeypatch.chdir(tmp_path)  # MuJoCo logs a divergence's warning to ./MUJOCO_LOG.TXT
     extra = {"controller failure": ["solver=clarabel", "controller.fallback=null"],
              "fallbacks": ["solver=clarabel"], "fallbacks, fall": ["solver=clarabel"]}.get(case, [])
-    problem = build(load_config(["init=r1", *extra]))[0]
+    init = "s1" if case == "complete" else "r1"  # r1's start falls at v3; s1's completes
+    problem = build(load_config([f"init={init}", *extra]))[0]
     if case == "physics diverged":
         problem.rollout.model.opt.gravity[2] = -1e12
     x = dive if case.endswith("fall") else problem.x0

@@ -1,9 +1,10 @@
 """The plugin examples of docs/plugins.md (examples/<x>/), each run end to end as a user runs it:
 
-    PYTHONPATH=examples/<x> python -m bench optimizer=none init=r1 <group>=<name> \
+    PYTHONPATH=examples/<x> python -m bench optimizer=none init=s1 <group>=<name> \
         hydra.searchpath=[file://examples/<x>/conf]
 
-in a subprocess from the repository root, checking that the run finished with a finite F and
+(s1: a start that stands and completes its 500 control steps at the v3 defaults; r1's falls
+~2.5 s in) in a subprocess from the repository root, checking that the run finished with a finite F and
 that the plugin was the one used. One roll-out per run (``optimizer=none``); a comparison with
 the default run shares one subprocess where it can (``-m`` sweeps). The optimizer example
 (examples/random_search) is run by tests/core/test_cli.py.
@@ -27,10 +28,10 @@ TESTED_ELSEWHERE = {"random_search": "tests/core/test_cli.py"}
 
 
 def bench(example: str | None, *overrides: str, multirun: bool = False) -> subprocess.CompletedProcess:
-    """``python -m bench optimizer=none init=r1 OVERRIDES`` with examples/`example` on PYTHONPATH
+    """``python -m bench optimizer=none init=s1 OVERRIDES`` with examples/`example` on PYTHONPATH
     and its conf/ on Hydra's search path (none for the default run)."""
     env = dict(os.environ)
-    args = [sys.executable, "-m", "bench", *(["-m"] if multirun else []), "optimizer=none", "init=r1", *overrides]
+    args = [sys.executable, "-m", "bench", *(["-m"] if multirun else []), "optimizer=none", "init=s1", *overrides]
     if example is not None:
         env["PYTHONPATH"] = str(EXAMPLES / example)
         args.append(f"hydra.searchpath=[file://{EXAMPLES / example / 'conf'}]")
@@ -47,10 +48,12 @@ def result(folder: Path) -> dict:
 
 @pytest.fixture(scope="module")
 def default(tmp_path_factory) -> dict:
-    """result.json of the default run on r1 (no plugin)."""
+    """result.json of the default run on s1 (no plugin): feasible, the whole episode run."""
     out = tmp_path_factory.mktemp("default")
     bench(None, f"hydra.run.dir={out}")
-    return result(out)
+    summary = result(out)
+    assert summary["feasible_initial"], summary
+    return summary
 
 
 def test_every_example_is_run_end_to_end():
@@ -93,7 +96,7 @@ def test_task_hand_orientation(default, tmp_path, robot, monkeypatch):
     from bench.controller.tasks import FrameTask, PythonTask
 
     monkeypatch.syspath_prepend(str(EXAMPLES / "hand_orientation_task"))
-    cfg = load_config(["init=r1", "controller=hand_orientation",
+    cfg = load_config(["init=s1", "controller=hand_orientation",
                        f"hydra.searchpath=[file://{EXAMPLES / 'hand_orientation_task' / 'conf'}]"])
     controller = instantiate(cfg.controller, solver=instantiate(cfg.solver), _recursive_=False)
     controller.bind(robot.model, robot.sites, robot.joints, robot.static_sag)
@@ -120,13 +123,14 @@ def test_task_hand_orientation(default, tmp_path, robot, monkeypatch):
 
 def test_qp_solver_bounded_daqp(default, tmp_path):
     proc = bench("bounded_daqp_solver", "solver=bounded_daqp", f"hydra.run.dir={tmp_path}")
-    assert "bounded_daqp: 500 QPs, 0 failed" in proc.stdout  # the cascade's level QPs went to it
+    # the cascade's level QPs went to it (s1: 575 in all, logged every 500)
+    assert "bounded_daqp: 500 QPs, 0 failed" in proc.stdout
     assert result(tmp_path)["F_initial"] == default["F_initial"]  # DAQP's answers, bit for bit
 
 
 def test_hierarchy_counting_cascade(default, tmp_path):
     proc = bench("counting_hierarchy", "controller=counting_cascade", f"hydra.run.dir={tmp_path}")
-    assert "counting_cascade: 500 solves" in proc.stdout  # one solve per control step
+    assert "counting_cascade: 500 solves" in proc.stdout  # one solve per control step (s1: all 500 run)
     assert result(tmp_path)["F_initial"] == default["F_initial"]  # the default cascade's x, bit for bit
 
 

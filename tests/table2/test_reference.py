@@ -21,12 +21,12 @@ from bench.table2.settings import PROJECT_DIR, load_settings
 from bench.table2.version import package_versions
 
 EXAMPLE = PROJECT_DIR / "examples" / "random_search"
-INITS = ("r1", "rall")
+INITS = ("s1", "rall")  # a start that stands at the v3 defaults (r1's falls) and one that falls
 REF_CODE = "feedfacefeedface"
 REF_BUDGET = 10
-# the reference's I (fractions) on r1, per optimizer: AGS never beats its start, as in the v1 grid
+# the reference's I (fractions) on s1, per optimizer: AGS never beats its start, as in the v1 grid
 REF_I = {"ags": [0.0] * 4, "cobyla": [0.20, 0.22, 0.25, 0.21], "ccmaes": [0.30, 0.32, 0.35, 0.31]}
-F0 = {"r1": 89.8485775364831, "rall": 2816.154918951037}  # the starts' F (rall's start is infeasible)
+F0 = {"s1": 94.25890886128371, "rall": 3349.5846466186763}  # the starts' F at v3 (rall's start is infeasible)
 
 
 def _reference_configs(extra=(), inits=INITS, optimizers=tuple(REF_I)):
@@ -44,7 +44,7 @@ def make_reference(path: Path, extra=(), mujoco="4.0.1", inits=INITS, optimizers
     rows = []
     rng = np.random.default_rng(0)
     for init in inits:
-        feasible = init == "r1"
+        feasible = init == "s1"
         for opt, values in ((o, REF_I[o]) for o in optimizers):
             for n, i in enumerate(values):
                 key = f"ref{init}{opt}{n}".ljust(20, "0")
@@ -78,7 +78,7 @@ def make_reference(path: Path, extra=(), mujoco="4.0.1", inits=INITS, optimizers
 
 
 def _args(out: Path, ref: Path, *extra: str) -> list[str]:
-    """`make table2 QUICK=1 ARGS="grid.optimizers=[random_search] grid.inits=[r1,rall] ..."`, in-process."""
+    """`make table2 QUICK=1 ARGS="grid.optimizers=[random_search] grid.inits=[s1,rall] ..."`, in-process."""
     return ["quick=true", "grid.optimizers=[random_search,cobyla]", f"grid.inits=[{','.join(INITS)}]",
             "+grid.budgets.random_search=3", "grid.budgets.cobyla=3", "grid.stochastic=[random_search]",
             "grid.seeds=2", "grid.perturb_starts=2", f"out={out}", f"reference={ref}", "parallel.backend=sequential",
@@ -87,7 +87,7 @@ def _args(out: Path, ref: Path, *extra: str) -> list[str]:
 
 @pytest.fixture(scope="module")
 def beside_reference(tmp_path_factory):
-    """random_search (from outside the tree, 2 seeds) and COBYLA (2 perturbed starts) on r1 and
+    """random_search (from outside the tree, 2 seeds) and COBYLA (2 perturbed starts) on s1 and
     rall at K = 3, beside a reference of AGS, COBYLA and CCMA-ES at K = 10."""
     root = tmp_path_factory.mktemp("beside")
     ref = make_reference(root / "reference")
@@ -109,19 +109,19 @@ def test_an_outside_optimizer_beside_the_reference_with_tests(beside_reference):
     for init in INITS:
         assert {(init, "random_search", "this"), (init, "cobyla", "this")} <= groups
         assert {(init, o, "reference") for o in ("ags", "cobyla", "ccmaes")} <= groups
-    r1 = table[table.init == "r1"].set_index(["optimizer", "source"])
-    assert r1.loc[("random_search", "this"), "n_runs"] == 2 and r1.loc[("cobyla", "this"), "n_runs"] == 2
-    assert r1.loc[("cobyla", "reference"), "median_improvement"] == pytest.approx(21.5)
-    assert r1.loc[("cobyla", "reference"), "ci_low"] <= 21.5 <= r1.loc[("cobyla", "reference"), "ci_high"]
+    s1 = table[table.init == "s1"].set_index(["optimizer", "source"])
+    assert s1.loc[("random_search", "this"), "n_runs"] == 2 and s1.loc[("cobyla", "this"), "n_runs"] == 2
+    assert s1.loc[("cobyla", "reference"), "median_improvement"] == pytest.approx(21.5)
+    assert s1.loc[("cobyla", "reference"), "ci_low"] <= 21.5 <= s1.loc[("cobyla", "reference"), "ci_high"]
     rall = table[table.init == "rall"].set_index(["optimizer", "source"])
     assert rall.loc[("ccmaes", "reference"), "note"] == "//" and rall.loc[("cobyla", "reference"), "note"] == "/"
 
     tests = pd.read_csv(out / "comparison_tests.csv")
     assert {"init", "optimizer_a", "optimizer_b", "n_a", "n_b", "p_value", "p_holm", "a12"} <= set(tests.columns)
-    mine = tests[(tests.optimizer_a == "random_search") & (tests.source_a == "this") & (tests.init == "r1")]
+    mine = tests[(tests.optimizer_a == "random_search") & (tests.source_a == "this") & (tests.init == "s1")]
     assert set(zip(mine.optimizer_b, mine.source_b, strict=True)) >= {(o, "reference") for o in REF_I}
     runs = pd.read_csv(out / "runs.csv")
-    own = runs[(runs.optimizer == "random_search") & (runs.init == "r1")]["improvement"].to_numpy() * 100
+    own = runs[(runs.optimizer == "random_search") & (runs.init == "s1")]["improvement"].to_numpy() * 100
     for row in mine[mine.source_b == "reference"].itertuples():
         assert row.budget == 3 and row.n_a == 2 and row.n_b == 4  # compared at K = 3, the smaller budget
         at3 = np.array(REF_I[row.optimizer_b]) * 100 * 3 / REF_BUDGET  # the reference's I after 3 roll-outs
@@ -134,8 +134,8 @@ def test_an_outside_optimizer_beside_the_reference_with_tests(beside_reference):
     top = report.split("## Table II side by side")[0]
     here = package_versions(["mujoco"])["mujoco"]
     assert f"code version {REF_CODE}" in top and f"mujoco 4.0.1 there, {here} here" in top
-    assert "## Beside the reference" in report and "| r1 | random_search | this | 3 | 2 |" in report
-    assert "| r1 | COBYLA | reference | 10 | 4 | 21.50 |" in report and "Perturbed starts (COBYLA)" in report
+    assert "## Beside the reference" in report and "| s1 | random_search | this | 3 | 2 |" in report
+    assert "| s1 | COBYLA | reference | 10 | 4 | 21.50 |" in report and "Perturbed starts (COBYLA)" in report
     for name in ("fig10_ecdf.png", "fig11_data_profile.png", "comparison_ranking.csv"):
         assert (out / name).is_file()
 
@@ -161,8 +161,8 @@ def test_perturbed_starts_and_the_parquet_files(beside_reference):
 
 
 def test_a_reference_with_another_task_is_refused_in_one_line(tmp_path, capsys):
-    ref = make_reference(tmp_path / "reference", extra=["task.max_tilt=0.4"], inits=("r1",), optimizers=("cobyla",))
-    args = ["grid.optimizers=[cobyla]", "grid.inits=[r1]", f"out={tmp_path / 'out'}", f"reference={ref}",
+    ref = make_reference(tmp_path / "reference", extra=["task.max_tilt=0.4"], inits=("s1",), optimizers=("cobyla",))
+    args = ["grid.optimizers=[cobyla]", "grid.inits=[s1]", f"out={tmp_path / 'out'}", f"reference={ref}",
             "dry_run=true"]
     settings = load_settings(args)
     specs = plan(settings.grid, settings.run_overrides, "c0")
@@ -170,7 +170,7 @@ def test_a_reference_with_another_task_is_refused_in_one_line(tmp_path, capsys):
         for_grid(settings.grid, specs, PROJECT_DIR, tmp_path / "out")
     line = str(err.value)
     assert "\n" not in line and line.startswith(f"reference {ref}: its runs had another task: task.max_tilt is 0.4 "
-                                                "there, 0.5236 here (set r1")
+                                                "there, 0.5236 here (set s1")
     # named on purpose: used anyway; the default reference is only skipped, with a note
     ignoring = load_settings([*args, "reference_ignore=[task.max_tilt]"])
     used, notes = for_grid(ignoring.grid, specs, PROJECT_DIR, tmp_path / "out")
