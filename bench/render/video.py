@@ -69,7 +69,8 @@ def _title(run: Any, which: str, f: float, feasible: bool, label: str | None = N
     if which == "initial":
         return f"start ({r.get('init', '?')}) · F = {f:.2f}" + ("" if feasible else " · infeasible")
     f0 = r.get("F_initial")
-    gain = f" ({100 * (f - f0) / f0:+.1f} %)" if f0 and r.get("feasible_initial") and feasible else ""
+    # the improvement as the tables give it: I = (F_initial - F) / |F_initial|, positive when F fell
+    gain = f" · I = {100 * (f0 - f) / abs(f0):.1f} %" if f0 and r.get("feasible_initial") and feasible else ""
     head = label or f"{display_name(str(r.get('optimizer', '?')))} best (seed {r.get('seed', '?')})"
     return (f"{head} · F = {f:.2f}{gain}"
             + ("" if feasible else " · infeasible"))

@@ -133,3 +133,19 @@ def test_config_errors_name_the_key():
     with pytest.raises(BenchError, match="render.camera: missing"):
         load(["render.camera={lookat: [0, 0, 0]}"])
     assert load(["render.camera=front"]).render.camera == "front"
+
+
+def test_captions_give_the_improvement_as_the_tables_do():
+    """F fell from 89.8 to 57.56: the caption says I = 35.9 % (the tables' I), not "-35.9 %"."""
+    from bench.render.video import _title
+
+    run = SimpleNamespace(result={"optimizer": "cobyla", "seed": 3, "init": "r1", "F_initial": 89.8,
+                                  "feasible_initial": True})
+    title = _title(run, "best", 57.56, True)
+    assert title == "COBYLA best (seed 3) · F = 57.56 · I = 35.9 %", title
+    assert "-35.9" not in title and "%)" not in title
+    assert _title(run, "best", 95.0, True).endswith("I = -5.8 %")  # worse than the start: a negative I, as tabled
+    assert _title(run, "best", 57.56, False).endswith("F = 57.56 · infeasible")  # no I for an infeasible point
+    assert _title(run, "initial", 89.8, True) == "start (r1) · F = 89.80"
+    negative = SimpleNamespace(result={**run.result, "F_initial": -10.0})
+    assert _title(negative, "best", -12.0, True).endswith("I = 20.0 %")  # |F_initial|: lower F is better
