@@ -31,8 +31,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
-from tqdm import tqdm
 
+from bench import progress
 from bench.atomic import atomic_write_text
 from bench.errors import BenchError
 from bench.table2.grid import RunSpec
@@ -69,8 +69,10 @@ class _Bar:
 
     def __init__(self, store: RunStore, token: str, weights: dict[str, int], refresh_s: float, n_cached: int) -> None:
         self.store, self.token, self.weights, self.refresh_s = store, token, weights, refresh_s
-        self.bar = tqdm(total=sum(weights.values()), unit="roll-out", dynamic_ncols=True, file=sys.stderr,
-                        desc=f"table2 ({len(weights)} runs to do, {n_cached} cached)", smoothing=0.05)
+        # live on a terminal; elsewhere (a log) a refresh every progress.QUIET_INTERVAL_S and the last line
+        self.bar = progress.bar(sum(weights.values()), unit="roll-out", smoothing=0.05,
+                                desc=f"table2 ({len(weights)} runs to do, {n_cached} cached)")
+        self.live = progress.live(self.bar.fp)
         self.done_weight = 0
         self.n_done = self.n_failed = 0
         self.lock = threading.Lock()
@@ -91,7 +93,8 @@ class _Bar:
         target = min(done + in_flight, self.bar.total)
         if target > self.bar.n:
             self.bar.update(target - self.bar.n)
-        self.bar.set_postfix_str(f"runs {n_done}/{len(self.weights)}" + (f", {n_failed} failed" if n_failed else ""))
+        self.bar.set_postfix_str(f"runs {n_done}/{len(self.weights)}" + (f", {n_failed} failed" if n_failed else ""),
+                                 refresh=self.live)  # quiet: drawn with the next update's refresh, or at close
 
     def _loop(self) -> None:
         while not self.stop.wait(self.refresh_s):
