@@ -12,6 +12,7 @@ Bad input ends with one line on stderr naming the key or file, and exit status 2
 from __future__ import annotations
 
 import logging
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -19,13 +20,12 @@ from typing import Any
 import hydra
 import numpy as np
 from hydra.core.hydra_config import HydraConfig
-from hydra.errors import InstantiationException
-from hydra.utils import instantiate
+from hydra.errors import HydraException, InstantiationException
 from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
-from bench.config import CONF_DIR
-from bench.errors import BenchError
+from bench.config import CONF_DIR, composition_error, instantiate_plugin
+from bench.errors import BenchError, print_text
 from bench.results import best_outcome, trajectory_frame, write_run
 
 __all__ = ["check_choices", "main", "run", "trajectory_frame", "usage"]  # trajectory_frame: bench.results'
@@ -43,7 +43,7 @@ def run(cfg: DictConfig) -> dict:
     validate_run(cfg)
     out = Path(HydraConfig.get().runtime.output_dir)
     problem, facts = build(cfg)
-    optimizer = instantiate(cfg.optimizer)
+    optimizer = instantiate_plugin(cfg.optimizer, "optimizer")
     name = HydraConfig.get().runtime.choices.get("optimizer", "optimizer")
     budget = int(cfg.optimizer.budget)  # validated by the schema (and run_optimizer)
     progress = _progress(budget + 1, enabled=name != "none")
@@ -150,12 +150,44 @@ line on stderr ("error: <key>: expected <what>, got <value>") and exit status 2.
 """
 
 
+def config_file(key: str) -> Path | None:
+    """The YAML file that set `key` of a config group (``optimizer._target_`` with
+    ``optimizer=ghost`` -> ``<a config folder>/optimizer/ghost.yaml``), searched in Hydra's
+    config sources; None for a key of no group, or one the command line set."""
+    group = key.split(".")[0].split("[")[0]
+    try:
+        hydra_cfg = HydraConfig.get()
+    except ValueError:
+        return None
+    overridden = {str(o).lstrip("+~").partition("=")[0] for o in hydra_cfg.overrides.task}
+    if group not in GROUPS or key in overridden:
+        return None
+    choice = hydra_cfg.runtime.choices.get(group)
+    for source in hydra_cfg.runtime.config_sources:
+        if str(source.schema) == "file":
+            path = Path(str(source.path)) / group / f"{choice}.yaml"
+            if path.is_file():
+                return path
+    return None
+
+
+def _refuse(err: BaseException) -> None:
+    """The one line of a refused input, naming the config file of a plugin group's key."""
+    line = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+    path = config_file(str(getattr(err, "key", "")))
+    print(f"error: {line}" + (f" (set in {path})" if path else ""), file=sys.stderr)
+
+
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
 def _hydra_main(cfg: DictConfig) -> None:
+    from bench import rundir
+
+    rundir.pending.clear()  # the run directory exists
     try:
         run(cfg)
     except (BenchError, OmegaConfBaseException, InstantiationException) as err:
-        print(f"error: {str(err).splitlines()[0]}", file=sys.stderr)
+        rundir.discard(HydraConfig.get().runtime.output_dir)  # a refused run leaves no folder behind
+        _refuse(err)
         sys.exit(2)
 
 
@@ -163,14 +195,30 @@ def main() -> None:
     """The `bench` command (``python -m bench``)."""
     argv = sys.argv[1:]
     if "--help" in argv or "-h" in argv:
-        print(usage())
+        print_text(usage())
         sys.exit(0)
+    from bench import rundir
+
+    # Hydra's errors before the task function (an override it cannot apply, a run directory it
+    # cannot create) raised to here, rather than printed by Hydra as its multi-line report
+    os.environ["HYDRA_FULL_ERROR"] = "1"
     try:
         check_choices(argv)
+        _hydra_main()
     except BenchError as err:
-        print(f"error: {err}", file=sys.stderr)
+        _refuse(err)
         sys.exit(2)
-    _hydra_main()
+    except (HydraException, OmegaConfBaseException) as err:
+        _refuse(composition_error(err))
+        sys.exit(2)
+    except OSError as err:
+        if not rundir.pending:  # not Hydra's mkdir of the run directory: not an input error
+            raise
+        from bench.schema import SchemaError, _Text
+
+        _refuse(SchemaError("hydra.run.dir", "a folder that can be created",
+                            _Text(f"'{err.filename or rundir.pending[0]}' ({err.strerror or err})")))
+        sys.exit(2)
 
 
 if __name__ == "__main__":

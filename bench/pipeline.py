@@ -12,9 +12,9 @@ from typing import Any, cast
 
 import mujoco
 import numpy as np
-from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
+from bench.config import instantiate_plugin
 from bench.constraints import LiftConstraints
 from bench.demos.mvnx import Recording, read_mvnx
 from bench.errors import BenchError
@@ -40,12 +40,46 @@ def resolve_demo(path: str, demos_dir: str | Path | None = None) -> Path:
     return p
 
 
-def load_demos(paths: Sequence[str], demos_dir: str | Path | None = None) -> list[Recording]:
+def load_demos(paths: Sequence[str], demos_dir: str | Path | None = None, n_basis: int | None = None,
+               dt: float | None = None) -> list[Recording]:
+    """The recordings of `paths` (see `resolve_demo`), each checked by `check_length` when
+    `n_basis` and `dt` are given."""
     if not paths:
         raise BenchError("init.paths: expected at least one demonstration file")
     if demos_dir and not Path(demos_dir).expanduser().is_dir():
         raise BenchError(f"demos_dir: expected a folder of demonstration files, got {demos_dir}")
-    return [read_mvnx(resolve_demo(str(p), demos_dir)) for p in paths]
+    recordings = [read_mvnx(resolve_demo(str(p), demos_dir)) for p in paths]
+    if n_basis is not None and dt is not None:
+        for recording in recordings:
+            check_length(recording, n_basis, dt)
+    return recordings
+
+
+def check_length(recording: Recording, n_basis: int, dt: float) -> None:
+    """Refuse a demonstration too short for the pipeline, with its length and the minimum.
+
+    - frames: at least `n_basis`, at increasing times. Each reference's ProMP weights are a
+      least-squares fit of the n_basis weights to the demonstration's frames (`bench.promp.
+      fit_weights`): with fewer frames (or frames at the same phase) Phi^T Phi is singular and
+      the weights are set by the 1e-12 ridge alone, not by the recording;
+    - duration: at least `n_basis` control periods. The movement phase of the roll-out lasts
+      the demonstration's duration (`bench.problem.LiftProblem`: z = k dt / duration), so a
+      shorter one is followed in fewer control steps than the reference has weights.
+
+    Raises:
+        BenchError: ``<file>: expected at least ... frames over at least ... s (...), got ...``.
+    """
+    times = recording.time_s
+    n, duration = recording.n_frames, float(times[-1]) if recording.n_frames else 0.0
+    increasing = bool(np.all(np.diff(times) > 0))
+    min_s = n_basis * dt
+    if n >= n_basis and increasing and duration >= min_s - 1e-9:
+        return
+    got = f"{n} frames over {duration:.3g} s" + ("" if increasing else " (times not increasing)")
+    raise BenchError(f"{recording.path}: expected at least {n_basis} frames at increasing times over at least "
+                     f"{min_s:.3g} s (promp.n_basis = {n_basis}: the ProMP fits {n_basis} weights per reference "
+                     f"to the frames and the movement lasts the recording, at least {n_basis} control periods of "
+                     f"controller.dt = {dt:g} s), got {got}")
 
 
 def human_limbs(recording: Recording, limbs: Mapping[str, Sequence[str]]) -> dict[str, float]:
@@ -150,22 +184,22 @@ def build(cfg: DictConfig) -> tuple[LiftProblem, dict[str, Any]]:
     """The problem for a composed config, and facts worth reporting (ratios, robot changes)."""
     if cfg.get("alias"):  # a config choice kept under an old name says what it now means
         print(f"note: {cfg.alias}", file=sys.stderr)
-    robot: Robot = instantiate(cfg.robot, _convert_="all")
-    solver = instantiate(cfg.solver, _convert_="all")
-    controller = instantiate(cfg.controller, solver=solver, _recursive_=False)
+    robot: Robot = instantiate_plugin(cfg.robot, "robot", _convert_="all")
+    solver = instantiate_plugin(cfg.solver, "solver", _convert_="all")
+    controller = instantiate_plugin(cfg.controller, "controller", solver=solver, _recursive_=False)
     controller.bind(robot.model, robot.sites, robot.joints, robot.static_sag)
     check_initial_posture(robot, controller)
     task = cfg.task
     region = GraspRegion(**cast(dict[str, Any], OmegaConf.to_container(task.grasp_region)))
     rollout = Rollout(robot, controller, region, early_stop(task))
-    recordings = load_demos(list(cfg.init.paths), cfg.get("demos_dir"))
+    recordings = load_demos(list(cfg.init.paths), cfg.get("demos_dir"), int(cfg.promp.n_basis), float(controller.dt))
     rt = cfg.retarget
     promps, k_used = fit_references(
         recordings, robot, cast(dict[str, list[str]], OmegaConf.to_container(rt.human_limbs)), robot.limbs,
         cast(dict[str, dict[str, Any]], OmegaConf.to_container(rt.trajectories)), int(cfg.promp.n_basis),
         float(cfg.promp.width), float(cfg.promp.ridge),
     )
-    cost = instantiate(cfg.cost, _convert_="all")
+    cost = instantiate_plugin(cfg.cost, "cost", _convert_="all")
     constraints = LiftConstraints(region, float(task.min_root_height), float(task.max_tilt))
     duration = float(np.mean([r.time_s[-1] for r in recordings]))
     problem = LiftProblem(
@@ -175,6 +209,7 @@ def build(cfg: DictConfig) -> tuple[LiftProblem, dict[str, Any]]:
         x0_perturbation=(cast(dict[str, float], OmegaConf.to_container(task.x0_perturbation))
                          if task.get("x0_perturbation") else None),
     )
-    diagnostics = instantiate(cfg.diagnostics, _convert_="all") if cfg.get("diagnostics") else None
+    diagnostics = (instantiate_plugin(cfg.diagnostics, "diagnostics", _convert_="all")
+                   if cfg.get("diagnostics") else None)
     return problem, {"ratios": k_used, "robot_changes": robot.changes, "duration_s": duration,
                      "diagnostics": diagnostics}

@@ -60,3 +60,10 @@ diagnostics:               # what a start's physics did (bench/diagnostics.py): 
 hydra:
   job:
     chdir: false
+  callbacks:
+    run_dir:               # checks the config before the run directory exists; a refused run leaves none (bench/rundir.py)
+      _target_: bench.rundir.RunDir
+  job_logging:
+    handlers:
+      file:
+        delay: true        # <run dir>/__main__.log is written only when something is logged

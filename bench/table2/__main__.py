@@ -115,9 +115,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """CLI entry point; the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if "--help" in argv or "-h" in argv:
+        from bench.errors import print_text
         from bench.table2.settings import usage
 
-        print(usage())
+        print_text(usage())
         return 0
     from bench.table2.runner import GridInterrupted
     from bench.table2.worker import handle_stop_signals

@@ -21,11 +21,10 @@ from dataclasses import dataclass
 
 from hydra import compose, initialize_config_dir
 from hydra.errors import HydraException
-from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf, open_dict
 from omegaconf.errors import OmegaConfBaseException
 
-from bench.config import CONF_DIR
+from bench.config import CONF_DIR, composition_error, instantiate_plugin
 from bench.errors import BenchError
 from bench.table2.settings import RUN_CONFIG
 
@@ -148,14 +147,14 @@ def plan(grid_cfg: DictConfig, run_overrides: Sequence[str], code_version: str) 
                                 with open_dict(cfg):
                                     cfg.task.x0_perturbation = {"index": p, "scale": PERTURB_SCALE}
                             if i == 0 and seed == seeds_of(grid, optimizer)[0] and p == starts[0]:
-                                instantiate(cfg.optimizer)  # fail fast on bad optimizer settings
+                                instantiate_plugin(cfg.optimizer, "optimizer")  # fail fast on bad optimizer settings
                             text = OmegaConf.to_yaml(cfg, resolve=True)
                             specs.append(RunSpec(optimizer, init, seed, budget, run_key(optimizer, text, code_version),
                                                  text, code_version, p))
     except BenchError:
         raise
     except (HydraException, OmegaConfBaseException) as err:
-        raise BenchError(f"run config: {str(err).splitlines()[0]}") from None
+        raise composition_error(err) from None
     except Exception as err:  # instantiate wraps plugin errors
         raise BenchError(f"optimizer: {str(err).splitlines()[0]}") from None
     return specs

@@ -20,7 +20,7 @@ from hydra.errors import HydraException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from bench.config import CONF_DIR, PROJECT_DIR
+from bench.config import CONF_DIR, PROJECT_DIR, composition_error
 from bench.errors import BenchError
 from bench.schema import SchemaError, validate_grid, validate_run
 
@@ -90,7 +90,7 @@ def _compose(overrides: Sequence[str]) -> DictConfig:
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
             return compose(config_name=GRID_CONFIG, overrides=list(overrides))
     except (HydraException, OmegaConfBaseException) as err:
-        raise BenchError(f"conf/{GRID_CONFIG}.yaml: {str(err).splitlines()[0]}") from None
+        raise composition_error(err, f"conf/{GRID_CONFIG}.yaml") from None
 
 
 def load_settings(argv: Sequence[str]) -> Settings:
