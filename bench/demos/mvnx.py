@@ -70,7 +70,7 @@ class Recording:
         for name, shape in expected.items():
             if getattr(self, name).shape != shape:
                 raise DemoError(
-                    f"{self.path}: {name} has shape {getattr(self, name).shape}, expected {shape}"
+                    f"{self.path}: expected {name} of shape {shape}, got {getattr(self, name).shape}"
                 )
 
     @property
@@ -84,7 +84,8 @@ class Recording:
             index = self.segments.index(name)
         except ValueError:
             raise DemoError(
-                f"{self.path}: no segment {name!r}; the file has: {', '.join(self.segments)}"
+                f"{self.path}: expected a segment {name!r}, got no segment {name!r}; "
+                f"the file has: {', '.join(self.segments)}"
             ) from None
         return self.positions[:, index, :]
 
@@ -104,7 +105,7 @@ def _children(element: ET.Element, name: str) -> list[ET.Element]:
 def _child(element: ET.Element, name: str, path: Path, where: str) -> ET.Element:
     found = _children(element, name)
     if not found:
-        raise DemoError(f"{path}: no <{name}> element in {where} (expected an MVNX 4 file)")
+        raise DemoError(f"{path}: expected a <{name}> element in {where} (an MVNX 4 file), got no <{name}>")
     return found[0]
 
 
@@ -112,9 +113,9 @@ def _numbers(text: str | None, path: Path, what: str) -> np.ndarray:
     try:
         values = np.array((text or "").split(), dtype=float)
     except ValueError:
-        raise DemoError(f"{path}: non-numeric value in {what}") from None
+        raise DemoError(f"{path}: expected numbers, got a non-numeric value in {what}") from None
     if not np.all(np.isfinite(values)):
-        raise DemoError(f"{path}: non-finite value in {what}")
+        raise DemoError(f"{path}: expected finite numbers, got a non-finite value in {what}")
     return values
 
 
@@ -122,34 +123,37 @@ def read_mvnx(path: str | Path) -> Recording:
     """Read the normal frames of an MVNX file into a `Recording` (metres, seconds)."""
     path = Path(path)
     if not path.is_file():
-        raise DemoError(f"{path}: file not found (expected an Xsens MVNX file)")
+        raise DemoError(f"{path}: expected an Xsens MVNX file, got nothing (file not found)")
     if path.stat().st_size == 0:
-        raise DemoError(f"{path}: empty file (expected an Xsens MVNX file)")
+        raise DemoError(f"{path}: expected an Xsens MVNX file, got an empty file")
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as error:
         line, column = error.position
         raise DemoError(
-            f"{path}: truncated or malformed MVNX (XML error at line {line}, column {column})"
+            f"{path}: expected an Xsens MVNX file (XML), got a truncated or malformed MVNX "
+            f"(XML error at line {line}, column {column})"
         ) from None
     if _local(root.tag) != "mvnx":
-        raise DemoError(f"{path}: root element is <{_local(root.tag)}>, expected <mvnx>")
+        raise DemoError(f"{path}: expected <mvnx> as the root element, got <{_local(root.tag)}>")
 
     subject = _child(root, "subject", path, "<mvnx>")
     rate_text = subject.get("frameRate")
     if rate_text is None:
-        raise DemoError(f"{path}: <subject> has no frameRate (expected a number > 0, Hz)")
+        raise DemoError(f"{path}: expected a number > 0 (Hz) as <subject> frameRate, got none "
+                        "(<subject> has no frameRate)")
     try:
         frame_rate = float(rate_text)
     except ValueError:
         frame_rate = float("nan")
     if not frame_rate > 0:  # also rejects NaN
-        raise DemoError(f"{path}: <subject> frameRate={rate_text!r}, expected a number > 0 (Hz)")
+        raise DemoError(f"{path}: expected a number > 0 (Hz) as <subject> frameRate, got {rate_text!r}")
 
     segment_elements = _children(_child(subject, "segments", path, "<subject>"), "segment")
     segments = tuple(segment.get("label", "") for segment in segment_elements)
     if not segments or not all(segments):
-        raise DemoError(f"{path}: <segments> must list labelled <segment> elements")
+        raise DemoError(f"{path}: expected labelled <segment> elements in <segments>, got "
+                        f"{len(segments)} segments, {sum(not s for s in segments)} without a label")
 
     frames = _child(subject, "frames", path, "<subject>")
     times, positions, coms = [], [], []
@@ -159,27 +163,27 @@ def read_mvnx(path: str | Path) -> Recording:
         where = f"frame index={frame.get('index', '?')}"
         time_values = _numbers(frame.get("time"), path, f"{where} attribute time")
         if time_values.size != 1:
-            raise DemoError(f"{path}: {where} needs one numeric time attribute (ms)")
+            raise DemoError(f"{path}: expected one time (ms) in {where}, got {time_values.size} values")
         position = _numbers(
             _child(frame, "position", path, where).text, path, f"{where} <position>"
         )
         if position.size != 3 * len(segments):
             raise DemoError(
-                f"{path}: {where} <position> has {position.size} values, expected "
-                f"{3 * len(segments)} (3 per segment, {len(segments)} segments)"
+                f"{path}: expected {3 * len(segments)} values in {where} <position> "
+                f"(3 per segment, {len(segments)} segments), got {position.size}"
             )
         com = _numbers(
             _child(frame, "centerOfMass", path, where).text, path, f"{where} <centerOfMass>"
         )
         if com.size not in _COM_LENGTHS:
             raise DemoError(
-                f"{path}: {where} <centerOfMass> has {com.size} values, expected 3 (or 9)"
+                f"{path}: expected 3 (or 9) values in {where} <centerOfMass>, got {com.size}"
             )
         times.append(time_values[0])
         positions.append(position.reshape(len(segments), 3))
         coms.append(com[:3])
     if not times:
-        raise DemoError(f'{path}: no <frame type="normal"> in <frames>')
+        raise DemoError(f'{path}: expected a <frame type="normal"> in <frames>, got none')
 
     time_ms = np.array(times)
     return Recording(

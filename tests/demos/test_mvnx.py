@@ -110,7 +110,7 @@ def test_reads_by_tag_name_with_or_without_namespace(tmp_path: Path, namespace: 
 def test_unknown_segment_names_file_and_lists_segments(tmp_path: Path) -> None:
     path = tmp_path / "real.mvnx"
     path.write_text(_xml(_TWO_NORMAL))
-    with pytest.raises(DemoError, match=r"real\.mvnx: no segment 'Head'.*Pelvis, T8"):
+    with pytest.raises(DemoError, match=r"real\.mvnx: expected a segment 'Head', got no segment 'Head'.*Pelvis, T8"):
         read_mvnx(path).segment("Head")
 
 
@@ -123,8 +123,8 @@ _BAD_FILES = {
     "no_subject": ('<mvnx version="4"><comment/></mvnx>', "no <subject>"),
     "no_segments": (_xml(_GOOD).replace("segments>", "segs>"), "no <segments>"),
     "no_frames": (_xml(_GOOD).replace("frames", "frms"), "no <frames>"),
-    "no_normal_frame": (_xml(_CALIBRATION), 'no <frame type="normal">'),
-    "short_position": (_xml(_normal("0", "0 0 1 0 0")), "has 5 values, expected 6"),
+    "no_normal_frame": (_xml(_CALIBRATION), 'expected a <frame type="normal"> in <frames>, got none'),
+    "short_position": (_xml(_normal("0", "0 0 1 0 0")), r"expected 6 values in frame .* <position> .*, got 5"),
     "no_com": (_xml(_normal("0", "0 0 1 0 0 1.5", com="")), "no <centerOfMass>"),
     "bad_com": (_xml(_normal("0", "0 0 1 0 0 1.5", "<centerOfMass>1 2</centerOfMass>")), "3"),
     "no_position": (_xml(_GOOD.replace("position>", "pos>")), "no <position>"),
@@ -146,11 +146,11 @@ def test_bad_files_give_one_line_naming_the_file(tmp_path: Path, case: str) -> N
     with pytest.raises(DemoError, match=expected) as caught:
         read_mvnx(path)
     message = str(caught.value)
-    assert message.startswith(f"{path}: ") and "\n" not in message
+    assert message.startswith(f"{path}: expected ") and ", got " in message and "\n" not in message
     assert isinstance(caught.value, BenchError)
 
 
 def test_missing_file(tmp_path: Path) -> None:
     path = tmp_path / "absent.mvnx"
-    with pytest.raises(DemoError, match=f"{path}: file not found"):
+    with pytest.raises(DemoError, match=f"{path}: expected an Xsens MVNX file, got nothing \\(file not found\\)"):
         read_mvnx(path)
