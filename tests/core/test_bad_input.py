@@ -64,6 +64,7 @@ CASES = [
      "{in}/three.mvnx: expected at least 5 frames at increasing times over at least 0.05 s (promp.n_basis = 5"),
     ("seed", "bench", ["seed=-1"], "seed: expected an integer >= 0, got -1"),
     ("seed_script", "script:bench", ["seed=-1"], "seed: expected an integer >= 0, got -1"),
+    ("seed_multirun", "bench", ["-m", "seed=-1,0", "init=r1"], "seed: expected an integer >= 0, got -1"),
     ("budget", "bench", ["optimizer=cobyla", "optimizer.budget=0"],
      "optimizer.budget: expected an integer >= 1, got 0"),
     ("mvnx_absent", "bench", ["init=files", "init.paths=[{in}/absent.mvnx]"],
