@@ -61,7 +61,7 @@ hydra:
   job:
     chdir: false
   callbacks:
-    run_dir:               # checks the config before the run directory exists; a refused run leaves none (bench/rundir.py)
+    run_dir:               # records what the run directory adds: a refused run removes it (bench/rundir.py)
       _target_: bench.rundir.RunDir
   job_logging:
     handlers:
