@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 ARGS   ?=
 
-.PHONY: test table2 initial reach bench peers report clean lint lock
+.PHONY: test test-fast table2 initial reach bench peers report clean lint lock
 
 ## make initial: the start of each of the 12 initial sets (F_initial, feasibility, every margin), ~20 s
 initial: $(STAMP)
@@ -40,6 +40,11 @@ lock: $(STAMP)
 ## make test: make lint, then the test suite on the real stack (MuJoCo, iCub, QP solvers, NLopt)
 test: lint
 	$(PY) -m pytest -q
+
+## make test-fast: the unit tests only (pytest -m unit: no roll-out, no grid, no subprocess), under 2 minutes;
+## make test runs them and the integration tests (the markers: tests/conftest.py, pyproject.toml)
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m unit $(ARGS)
 
 ## make lint: ruff and mypy on bench/ and plugins/ (configured in pyproject.toml); both run, either fails it
 lint: $(STAMP)

@@ -21,6 +21,8 @@ from bench.controller.qp import DaqpSolver, QpsolversSolver
 from bench.errors import BenchError
 from .problems import make_problem
 
+pytestmark = pytest.mark.unit
+
 SOLVERS = ["daqp", "quadprog", "proxqp", "clarabel", "osqp"]
 CONF = Path(__file__).resolve().parents[2] / "conf" / "solver"
 EPS = 1e-6  # the cascade's default regularization

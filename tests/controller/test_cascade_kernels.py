@@ -14,6 +14,8 @@ from bench.controller.cascade import Cascade, Rows, one_sided
 from bench.controller.cascade_kernels import _level_basis, advance, level_setup
 from bench.controller.qp import DaqpSolver
 
+pytestmark = pytest.mark.unit
+
 EPS, RANK_TOL, TOL = 1e-6, 1e-9, 1e-9
 
 

@@ -28,6 +28,8 @@ from bench.controller.qp import QpsolversSolver
 from bench.errors import BenchError
 from .problems import make_problem
 
+pytestmark = pytest.mark.unit
+
 SEEDS = range(4)
 DATA = Path(__file__).resolve().parent / "data"
 X_TOL = 5e-5  # |x - x_cascade| bound: the cascade's eps-bias on refined levels (<= 3.9e-5 seen)

@@ -5,6 +5,8 @@ import pytest
 from bench.controller.stack import Stack, StackError, parse_stack
 from bench.errors import BenchError
 
+pytestmark = pytest.mark.unit
+
 S1 = "(l_foot + r_foot + head + waist) / (l_hand + r_hand + com)"
 
 

@@ -17,6 +17,7 @@ def bench(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "bench", *args], cwd=cwd, capture_output=True, text=True, timeout=900)
 
 
+@pytest.mark.integration
 def test_optimizer_none_writes_the_contract(tmp_path):
     proc = bench("optimizer=none", "init=r1", f"hydra.run.dir={tmp_path}")
     assert proc.returncode == 0, proc.stderr
@@ -51,11 +52,13 @@ def _one_line_error(proc: subprocess.CompletedProcess, *needles: str) -> None:
         assert needle in lines[0]
 
 
+@pytest.mark.integration
 def test_unknown_init_set():
     _one_line_error(bench("init=r9"), "init=r9", "rall")
 
 
 @pytest.mark.parametrize("content,needle", [(None, "not found"), ("", "empty"), ("truncate", "truncated")])
+@pytest.mark.integration
 def test_bad_demonstration_files(tmp_path, content, needle):
     path = tmp_path / "mine.mvnx"
     if content == "truncate":
@@ -65,6 +68,7 @@ def test_bad_demonstration_files(tmp_path, content, needle):
     _one_line_error(bench("init=files", f"init.paths=[{path}]", f"hydra.run.dir={tmp_path}/run"), str(path), needle)
 
 
+@pytest.mark.integration
 def test_external_optimizer_runs_from_the_cli(tmp_path):
     """A module on PYTHONPATH and a YAML in a folder added with hydra.searchpath."""
     import os
@@ -88,6 +92,7 @@ def test_external_optimizer_runs_from_the_cli(tmp_path):
     (["optimizer=cobyla", "optimizer.budget=ten"], ["optimizer.budget"]),
     (["optimizer=cobyla", "task.bounds.waist_z=[0.9,1.0]"], ["x0 outside the bounds"]),
 ])
+@pytest.mark.integration
 def test_bad_optimizer_input(tmp_path, args, needles):
     _one_line_error(bench("init=r1", *args, f"hydra.run.dir={tmp_path}"), *needles)
 
@@ -99,11 +104,13 @@ def test_bad_optimizer_input(tmp_path, args, needles):
     (["controller.dt=0"], ["controller.dt: expected a number > 0 (s), got 0"]),
     (["task.bounds.waist_z=[1.0,0.0]"], ["task.bounds.waist_z: expected [lower, upper] with lower < upper"]),
 ])
+@pytest.mark.integration
 def test_a_bad_value_is_one_line(tmp_path, args, needles):
     _one_line_error(bench("init=r1", *args, f"hydra.run.dir={tmp_path}"), *needles)
 
 
 @pytest.mark.parametrize("flag", ["--help", "-h"])
+@pytest.mark.integration
 def test_help_prints_usage_and_the_config_groups(flag, tmp_path):
     proc = bench(flag, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
@@ -114,6 +121,7 @@ def test_help_prints_usage_and_the_config_groups(flag, tmp_path):
     assert not list(tmp_path.iterdir())  # no run directory
 
 
+@pytest.mark.integration
 def test_runs_from_any_directory(tmp_path):
     """The configs ship with the package: no need to be in the checkout."""
     proc = bench("optimizer=none", "init=r1", "hydra.run.dir=run", cwd=tmp_path)
@@ -123,6 +131,7 @@ def test_runs_from_any_directory(tmp_path):
 
 @pytest.mark.parametrize("script, needle", [("bench", "usage: python -m bench "),
                                             ("bench-table2", "usage: python -m bench.table2")])
+@pytest.mark.integration
 def test_console_scripts_work_from_any_directory(script, needle, tmp_path):
     path = Path(sys.executable).parent / script
     if not path.exists():
@@ -144,6 +153,7 @@ def test_console_scripts_work_from_any_directory(script, needle, tmp_path):
 
 @pytest.mark.parametrize("module", ["bench.initial_sets", "bench.render.__main__", "bench.view",
                                     "bench.table2.html", "bench.perf.peers", "bench.perf.benchmark"])
+@pytest.mark.unit
 def test_every_other_command_answers_help_with_its_usage(module, capsys):
     """--help prints the command's docstring and exits 0, before reading any argument (these
     would otherwise start work, or call --help a bad key)."""

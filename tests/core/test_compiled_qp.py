@@ -40,6 +40,7 @@ def squat(problem_r1):
     return record(problem_r1, 250)
 
 
+@pytest.mark.integration
 def test_the_c_entry_point_solves_as_daqp_solve(problem_r1, squat):
     """Each QP of the squat's first 250 steps: x from the C entry point equals daqp.solve's."""
     _, qps = squat
@@ -54,6 +55,7 @@ def test_the_c_entry_point_solves_as_daqp_solve(problem_r1, squat):
         assert np.array_equal(x, reference)
 
 
+@pytest.mark.unit
 def test_an_infeasible_qp_fails_alike():
     """lo > hi on a row: DAQP's exitflag says infeasible through both calls."""
     solver = DaqpSolver(primal_tol=1e-9)
@@ -64,6 +66,7 @@ def test_an_infeasible_qp_fails_alike():
     assert solver.solve_ranged(P, q, C, lo, hi) is None
 
 
+@pytest.mark.integration
 def test_compiled_qps_give_the_python_paths_solution(problem_r1, squat):
     """The cascade at each recorded step, QPs compiled and through Python: the same x, the same
     levels' paths, and some steps do need a QP."""
@@ -80,6 +83,7 @@ def test_compiled_qps_give_the_python_paths_solution(problem_r1, squat):
     assert with_qp > 20
 
 
+@pytest.mark.integration
 def test_a_qp_the_compiled_backend_fails_goes_to_the_fallback():
     """DAQP limited to 2 iterations fails some levels; compiled or not, quadprog (the fallback)
     solves the same levels and the roll-out ends the same."""
@@ -96,6 +100,7 @@ def test_a_qp_the_compiled_backend_fails_goes_to_the_fallback():
     assert results[0] == results[1]
 
 
+@pytest.mark.unit
 def test_options_that_are_not_settings_keep_the_python_path():
     """An option the settings struct does not hold has no C entry: the Python call serves."""
     assert entry({"primal_start": np.zeros(2)}) is None

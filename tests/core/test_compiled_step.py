@@ -10,6 +10,8 @@ from bench.config import load_config
 from bench.controller import mujoco_c
 from bench.pipeline import build
 
+pytestmark = pytest.mark.integration
+
 STATE = ("qpos", "xpos", "xquat", "xmat", "xipos", "site_xpos", "site_xmat", "cdof", "subtree_com")
 
 

@@ -24,6 +24,7 @@ def _series(problem, outcome):
     return plan_series(problem.rollout.controller.model, problem.robot.sites, outcome.record.plan_qpos)
 
 
+@pytest.mark.integration
 def test_the_plan_soles_stay_put_where_the_waist_asks_beyond_the_reach(r2):
     problem, _, outcome = r2
     series = _series(problem, outcome)
@@ -35,6 +36,7 @@ def test_the_plan_soles_stay_put_where_the_waist_asks_beyond_the_reach(r2):
     assert outcome.record.references["waist_z"].min() < waist_plan.min() - 0.02
 
 
+@pytest.mark.integration
 def test_without_the_projection_the_plan_drifts_to_second_order(r2):
     """The contact rows alone (J dq = 0 at level 1) leave the drift the projection removes."""
     problem, _ = build(load_config(["init=r2", "controller.contacts=null"]))
@@ -42,6 +44,7 @@ def test_without_the_projection_the_plan_drifts_to_second_order(r2):
     assert 1e-6 < series["sole_drift"].max() < 1e-3
 
 
+@pytest.mark.integration
 def test_compiled_and_python_steps_hold_the_contacts_alike(r2):
     problem, _, outcome = r2
     assert problem.rollout.controller.compiled_step  # the precondition: the compiled path is on
@@ -52,6 +55,7 @@ def test_compiled_and_python_steps_hold_the_contacts_alike(r2):
     assert other.evaluation.f == outcome.evaluation.f
 
 
+@pytest.mark.integration
 def test_the_plan_metrics_reach_result_json_and_the_trajectory(r2):
     from bench.results import trajectory_frame
 
@@ -67,11 +71,13 @@ def test_the_plan_metrics_reach_result_json_and_the_trajectory(r2):
         assert diag["palm_sag_max"] >= 0 and diag["torso_sag_max"] >= 0
 
 
+@pytest.mark.integration
 def test_an_unknown_contact_role_is_one_clear_error():
     with pytest.raises(BenchError, match=r"controller\.contacts: unknown site roles \['l_toe'\]"):
         build(load_config(["init=r1", "controller.contacts=[l_toe]"]))
 
 
+@pytest.mark.unit
 def test_support_margin_is_signed_distance_to_the_hull():
     square = convex_hull(np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0.5]]))
     assert len(square) == 4

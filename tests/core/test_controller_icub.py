@@ -44,6 +44,7 @@ def mid_squat(problem_r1):
 
 
 @pytest.mark.parametrize("name", SOLVERS)
+@pytest.mark.integration
 def test_level_two_never_degrades_level_one(mid_squat, name):
     levels, G, h, nv = mid_squat
     solver = instantiate(load_config([f"solver={name}"]).solver)
@@ -67,6 +68,7 @@ def test_level_two_never_degrades_level_one(mid_squat, name):
     assert np.linalg.norm(A2 @ x_all - b2) == pytest.approx(np.linalg.norm(A2 @ x12 - b2), abs=1e-6)
 
 
+@pytest.mark.integration
 def test_hqp_and_weighted_run_the_same_roll_out():
     strict = build(load_config(["init=s1"]))[0]
     soft = build(load_config(["init=s1", "controller=weighted"]))[0]
@@ -78,6 +80,7 @@ def test_hqp_and_weighted_run_the_same_roll_out():
     assert np.abs(a.record.root_pos[:, 2] - b.record.root_pos[:, 2]).max() < 0.05
 
 
+@pytest.mark.integration
 def test_level_rows_are_each_tasks_mink_residual(problem_r1):
     """The stack's rows, filled by each task and weighted in one compiled call, are exactly
     what mink's own residual (cost ⊙ J, −gain · cost ⊙ e) gives task by task."""
@@ -122,6 +125,7 @@ def _mujoco_rows(ctl, task):
     return jac, err
 
 
+@pytest.mark.integration
 def test_task_rows_are_mujocos_own_bit_for_bit():
     """The evaluator's rows (its numba port of mj_jac, mj_jacSubtreeCom and the quaternion
     functions, over MjData's public arrays) equal MuJoCo's own functions bit for bit, for every
@@ -145,6 +149,7 @@ def test_task_rows_are_mujocos_own_bit_for_bit():
         ctl.step(refs, k)
 
 
+@pytest.mark.unit
 def test_frame_error_is_mujocos_on_any_rotation():
     """The orientation error (mju_mat2Quat, mju_mulQuat, mju_quat2Vel, ported) equals MuJoCo's
     on random rotations, exactly orthonormal and off by rounding (MuJoCo renormalizes a
@@ -200,6 +205,7 @@ np.savez(out, **saved)
 """
 
 
+@pytest.mark.integration
 def test_compiled_rows_are_their_plain_python_form(tmp_path):
     """The same source run as Python (NUMBA_DISABLE_JIT=1, a fresh process) gives the compiled
     evaluator's rows bit for bit, at four states of a roll-out (configuration and targets)."""
@@ -241,6 +247,7 @@ class HandPositionInPython(PythonTask):
         err[:] = configuration.data.site_xpos[self.site_id] - self.target
 
 
+@pytest.mark.integration
 def test_a_python_task_runs_beside_the_compiled_rows():
     """A PythonTask (the adapter for a user's own task) fills its rows in Python while the
     built-in tasks stay compiled: its rows equal the built-in position task's on the same frame."""
@@ -267,6 +274,7 @@ class HandOrientation(FrameTask):
         super().__init__(name, frame, cost=cost, position_cost=0.0, orientation_cost=cost, gain=gain)
 
 
+@pytest.mark.integration
 def test_a_new_task_is_one_class_and_one_yaml_line_and_runs_compiled():
     task = {"_target_": f"{__name__}.HandOrientation"}
     problem = build(load_config(["init=r1", f"+controller.tasks.r_hand_orientation={task}".replace("'", ""),
@@ -283,6 +291,7 @@ def test_a_new_task_is_one_class_and_one_yaml_line_and_runs_compiled():
     assert outcome.record.failure is None and np.isfinite(outcome.evaluation.f)
 
 
+@pytest.mark.integration
 def test_a_fragile_backend_finishes_the_roll_out_through_the_fallback():
     """clarabel fails on degenerate lower levels of r1 (at its second control step), and so
     does quadprog, the first default fallback: DAQP, the second, solves them; the roll-out
@@ -318,6 +327,7 @@ def v2_demos(tmp_path_factory):
     return folder
 
 
+@pytest.mark.integration
 def test_a_level_daqp_stalls_on_goes_to_quadprog(v2_demos):
     """At s2's start under v2's configuration (stack, servos and demonstrations; the default
     stack has no such level at the starts) DAQP (primal_tol 1e-9) finds no solution for a
@@ -335,6 +345,7 @@ def test_a_level_daqp_stalls_on_goes_to_quadprog(v2_demos):
     assert "no solution at level 3" in outcomes["daqp_only"].record.failure
 
 
+@pytest.mark.integration
 def test_limits_keep_each_joint_its_servo_sag_from_the_stops(problem_r1):
     """The controller's joint limits: the physical range less position_margin and the joint's
     static sag under load (sag_margin); without it, position_margin alone."""
@@ -350,6 +361,7 @@ def test_limits_keep_each_joint_its_servo_sag_from_the_stops(problem_r1):
     assert plain._q_high[torso] == pytest.approx(np.radians(70.0) - plain.position_margin)
 
 
+@pytest.mark.integration
 def test_a_start_outside_the_controllers_limits_is_refused():
     from bench.errors import BenchError
 

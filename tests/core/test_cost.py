@@ -5,6 +5,7 @@ from bench.config import load_config
 from hydra.utils import instantiate
 
 
+@pytest.mark.unit
 def test_eq13_on_a_hand_computed_series():
     cost = instantiate(load_config().cost, _convert_="all")
     joints = ["l_hip_pitch", "l_knee", "neck_yaw", "torso_roll"]
@@ -18,6 +19,7 @@ def test_eq13_on_a_hand_computed_series():
     assert cost(tau, tau_max, joints) == pytest.approx(expected, rel=1e-12)
 
 
+@pytest.mark.integration
 def test_paper_joint_groups_on_icub(robot):
     cost = instantiate(load_config().cost, _convert_="all")
     v = dict(zip(robot.joints, cost.joint_weights(robot.joints)))

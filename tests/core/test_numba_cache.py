@@ -54,6 +54,7 @@ def _run(tmp_path: Path, mode: str, env: dict) -> tuple[int, int]:
 
 
 @pytest.mark.parametrize("cache_dir", [False, True], ids=["pycache", "NUMBA_CACHE_DIR"])
+@pytest.mark.integration
 def test_a_caller_is_recompiled_when_a_kernel_it_calls_changes(tmp_path, cache_dir):
     pkg = tmp_path / "pkg"
     pkg.mkdir()
@@ -72,6 +73,7 @@ def test_a_caller_is_recompiled_when_a_kernel_it_calls_changes(tmp_path, cache_d
     assert _run(tmp_path, "refresh", env) == (20, 0)  # nothing changed since: the cache is kept
 
 
+@pytest.mark.unit
 def test_bench_kernels_dependencies_are_read_from_their_imports():
     modules = numba_cache.kernel_modules(PROJECT / "bench", "bench")
     deps = numba_cache.dependencies(modules)

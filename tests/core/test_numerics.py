@@ -12,6 +12,8 @@ import pytest
 
 from bench import numerics
 
+pytestmark = pytest.mark.integration
+
 PROBE = """
 import json, sys
 first = sys.argv[1]

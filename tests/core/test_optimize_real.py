@@ -1,11 +1,14 @@
 """The optimizer contract on the real stack, at small budgets."""
 
 import numpy as np
+import pytest
 from hydra.utils import instantiate
 
 from bench.config import load_config
 from bench.optimize import run_optimizer
 from bench.pipeline import build
+
+pytestmark = pytest.mark.integration
 
 
 def _run(overrides, budget, seed=0):

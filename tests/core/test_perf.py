@@ -9,6 +9,8 @@ from bench.config import load_config
 from bench.controller.stack import parse_stack
 from bench.perf import benchmark as perf
 
+pytestmark = pytest.mark.integration
+
 FIELDS = ("rollout_wall_s", "physics_floor_s", "ratio", "overhead_us_per_control_step", "breakdown_s", "solvers",
           "peer", "rollouts_per_s", "projected_full_table2_h", "projected_full_table2_h_with_falls", "far_points",
           "peak_rss_mb_per_worker", "peers", "cascade")

@@ -1,6 +1,9 @@
 import numpy as np
+import pytest
 
 from bench.promp import basis, fit_promp, fit_weights
+
+pytestmark = pytest.mark.unit
 
 
 def test_basis_is_normalized_with_centres_on_the_extended_interval():

@@ -15,6 +15,8 @@ from omegaconf import OmegaConf
 import bench
 from bench.reach import Reach, build_reach, load_settings, lowest_palm_z
 
+pytestmark = pytest.mark.integration
+
 GENERATOR = Path(bench.__file__).parent / "data" / "demos" / "generator.yaml"
 
 

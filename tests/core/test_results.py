@@ -46,6 +46,7 @@ def run_r1():
     return problem, facts, result, initial, best_outcome(problem, result, initial)
 
 
+@pytest.mark.integration
 def test_the_cli_and_the_grid_write_the_same_contract(run_r1, tmp_path):
     problem, facts, result, initial, best = run_r1
     cli, grid = tmp_path / "cli", tmp_path / "grid"
@@ -79,6 +80,7 @@ def test_the_cli_and_the_grid_write_the_same_contract(run_r1, tmp_path):
     assert not list(tmp_path.rglob("*.tmp"))
 
 
+@pytest.mark.integration
 def test_without_the_best_roll_out_no_trajectory_best(run_r1, tmp_path):
     problem, facts, result, initial, _ = run_r1
     summary = write_run(tmp_path, problem, result, facts, optimizer="mine", init="r1", initial=initial)
@@ -87,6 +89,7 @@ def test_without_the_best_roll_out_no_trajectory_best(run_r1, tmp_path):
     assert summary["constraints_best"] == dict(zip(problem.constraint_names, map(float, recorded.g)))
 
 
+@pytest.mark.integration
 def test_trajectory_frame_is_the_start_roll_out(run_r1):
     problem, _, _, initial, _ = run_r1
     frame = trajectory_frame(problem, initial)
@@ -94,6 +97,7 @@ def test_trajectory_frame_is_the_start_roll_out(run_r1):
     np.testing.assert_array_equal(frame["waist_z"], initial.record.root_pos[:, 2])
 
 
+@pytest.mark.unit
 def test_best_outcome_reuses_the_start_and_checks_the_re_simulation():
     x0 = np.zeros(2)
     initial = SimpleNamespace(evaluation=SimpleNamespace(f=1.0))

@@ -4,6 +4,8 @@ import pytest
 from bench.errors import BenchError
 from bench.retarget import chain_length, ratios, retarget
 
+pytestmark = pytest.mark.unit
+
 
 def test_retarget_scales_the_displacement_and_starts_at_the_robot():
     t = np.linspace(0, 1, 51)

@@ -4,6 +4,8 @@ import mujoco
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.integration
+
 
 def test_model_facts(robot):
     m = robot.model

@@ -4,6 +4,8 @@ import mujoco
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.integration
+
 
 @pytest.fixture(scope="module")
 def start(problem_s1):

@@ -10,6 +10,8 @@ from bench.config import CONF_DIR, load_config
 from bench.errors import BenchError
 from bench.schema import SchemaError, show, validate_grid, validate_run
 
+pytestmark = pytest.mark.unit
+
 GROUPS = ("init", "robot", "controller", "solver", "cost", "optimizer")
 
 

@@ -55,6 +55,7 @@ def _run(kind: str, seconds: float = 5.0, effort: float = 20.0, target: float = 
     return np.array(qs), np.array(fs)
 
 
+@pytest.mark.unit
 def test_the_plugin_is_the_firmwares_law():
     """Step by step, the plugin's joint angle and torque are the hand-written PID's."""
     q_plugin, f_plugin = _run("pid")
@@ -63,6 +64,7 @@ def test_the_plugin_is_the_firmwares_law():
     np.testing.assert_allclose(f_plugin, f_hand, atol=1e-7)
 
 
+@pytest.mark.unit
 def test_the_pid_holds_its_target_where_a_pd_of_the_same_kp_sags():
     q_pid, f_pid = _run("pid")
     q_pd, _ = _run("pd")
@@ -72,6 +74,7 @@ def test_the_pid_holds_its_target_where_a_pd_of_the_same_kp_sags():
     assert sag == pytest.approx(LOAD * math.cos(q_pd[-1]) / KP, rel=0.02)  # load / kp: 0.035 rad
 
 
+@pytest.mark.unit
 def test_the_integral_clamp_leaves_the_load_beyond_imax_over_kp():
     """imax below the load: the integral stops at imax and kp carries the rest, as Servo.sag says."""
     servo = Servo("hinge", kp=KP, ki=KI, kd=KD, imax=0.5)
@@ -86,12 +89,14 @@ def test_the_integral_clamp_leaves_the_load_beyond_imax_over_kp():
     assert servo.sag(LOAD, 20.0) == pytest.approx((LOAD - 0.5) / KP)
 
 
+@pytest.mark.unit
 def test_the_output_saturates_at_the_effort_limit():
     q, f = _run("pid", seconds=1.0, effort=1.0)  # 1 N·m cannot hold 1.47 N·m: the link falls
     assert np.abs(f).max() <= 1.0 + 1e-12
     assert q[-1] < -1.0
 
 
+@pytest.mark.unit
 def test_servo_sag():
     pid = Servo("j", kp=100.0, ki=1000.0, imax=2.0)
     assert pid.sag(5.0, 10.0) == pytest.approx(0.03)  # (5 - 2) / 100
@@ -102,6 +107,7 @@ def test_servo_sag():
     assert Servo("j", kp=600.0, kv=8.0, kind="pd").sag(6.0, 24.0) == pytest.approx(0.01)
 
 
+@pytest.mark.integration
 def test_icub_servos_are_pid_plugins_with_the_converted_gains(robot):
     """Every joint: its own mujoco.pid instance, numbered as its actuator (the plugin reads its
     integral at actuator_actadr[instance]), one activation; the torso pitch's gains as converted
@@ -118,6 +124,7 @@ def test_icub_servos_are_pid_plugins_with_the_converted_gains(robot):
     assert config["imax"] == pytest.approx(1500 / 200)
 
 
+@pytest.mark.integration
 def test_the_pd_servos_of_v2_stay_reachable():
     from hydra.utils import instantiate
 

@@ -18,6 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 @pytest.mark.parametrize("launcher", [("joblib", "hydra.launcher.n_jobs=2"),
                                       ("submitit_local", "hydra.launcher.timeout_min=10")],
                          ids=["joblib", "submitit_local"])
+@pytest.mark.integration
 def test_a_sweep_through_a_launcher(tmp_path, launcher):
     name, setting = launcher
     pytest.importorskip({"joblib": "hydra_plugins.hydra_joblib_launcher",
@@ -33,6 +34,7 @@ def test_a_sweep_through_a_launcher(tmp_path, launcher):
         assert (sweep / ".submitit").is_dir()  # submitit's job files
 
 
+@pytest.mark.unit
 def test_the_launchers_keep_hydra_core_below_1_4():
     """The launchers alone would pull a hydra-core 1.4 pre-release (their >=1.1.0.dev7): pyproject
     pins hydra-core<1.4."""

@@ -32,12 +32,14 @@ def demos() -> dict[str, Recording]:
     return {name: read_mvnx(generator.DATA_DIR / f"{name}.mvnx") for name in NAMES}
 
 
+@pytest.mark.integration
 def test_generator_recreates_the_committed_files_bit_for_bit(regenerated: list[Path]) -> None:
     assert [p.stem for p in regenerated] == NAMES
     for path in regenerated:
         assert path.read_bytes() == (generator.DATA_DIR / path.name).read_bytes(), path.name
 
 
+@pytest.mark.integration
 def test_cli_writes_to_out(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     generator.main(["--out", str(tmp_path)])
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(f"{n}.mvnx" for n in NAMES)
@@ -69,6 +71,7 @@ def pelvis_drop(rec: Recording) -> float:
 
 
 @pytest.mark.parametrize("name", NAMES)
+@pytest.mark.unit
 def test_timing_and_stillness(demos: dict[str, Recording], name: str) -> None:
     rec = demos[name]
     assert rec.frame_rate_hz == 60.0
@@ -82,6 +85,7 @@ def test_timing_and_stillness(demos: dict[str, Recording], name: str) -> None:
 
 
 @pytest.mark.parametrize("name", SQUATS)
+@pytest.mark.unit
 def test_squat_bends_knees_deeply_with_a_straight_back(
     demos: dict[str, Recording], name: str
 ) -> None:
@@ -92,6 +96,7 @@ def test_squat_bends_knees_deeply_with_a_straight_back(
 
 
 @pytest.mark.parametrize("name", STOOPS)
+@pytest.mark.unit
 def test_stoop_bends_the_back_with_knees_nearly_straight(
     demos: dict[str, Recording], name: str
 ) -> None:
@@ -102,6 +107,7 @@ def test_stoop_bends_the_back_with_knees_nearly_straight(
 
 
 @pytest.mark.parametrize("name", NAMES)
+@pytest.mark.integration
 def test_the_wrist_reaches_the_robots_target_at_the_bottom(demos: dict[str, Recording], name: str,
                                                             target: np.ndarray) -> None:
     rec = demos[name]
@@ -113,6 +119,7 @@ def test_the_wrist_reaches_the_robots_target_at_the_bottom(demos: dict[str, Reco
         assert wrist[:, 2].min() > target[1] - 1e-3  # never dips below it
 
 
+@pytest.mark.integration
 def test_hand_target_is_the_inverse_of_eq10(target: np.ndarray) -> None:
     """Retargeted as bench retargets the hands (Eq. 10: their ratio and both starts), the
     human's wrist target lands on the robot's grasp target."""
@@ -137,6 +144,7 @@ def test_hand_target_is_the_inverse_of_eq10(target: np.ndarray) -> None:
         assert y[k] == pytest.approx(float(CFG.grasp.robot_target[spec.axis]), abs=1e-9)
 
 
+@pytest.mark.integration
 def test_cli_reads_another_config(tmp_path: Path) -> None:
     other = tmp_path / "generator.yaml"
     other.write_text(generator.CONFIG_PATH.read_text().replace("subject_label: winter-1.75m-70kg",
@@ -148,6 +156,7 @@ def test_cli_reads_another_config(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize("name", NAMES)
+@pytest.mark.unit
 def test_com_stays_over_the_feet(demos: dict[str, Recording], name: str) -> None:
     com_x = demos[name].com[:, 0]
     heel, toe = BODY.support_x
@@ -156,6 +165,7 @@ def test_com_stays_over_the_feet(demos: dict[str, Recording], name: str) -> None
     np.testing.assert_allclose(demos[name].com[:, 1], 0.0, atol=1e-6)
 
 
+@pytest.mark.unit
 def test_first_frame_limb_lengths_match_winter(demos: dict[str, Recording]) -> None:
     height = CFG.human.height
     for rec in demos.values():
@@ -169,6 +179,7 @@ def test_first_frame_limb_lengths_match_winter(demos: dict[str, Recording]) -> N
         np.testing.assert_allclose(left * [1, -1, 1], right, atol=1e-6)  # mirrored sides
 
 
+@pytest.mark.unit
 def test_demonstrations_vary(demos: dict[str, Recording]) -> None:
     for group in (SQUATS, STOOPS):
         drops = [round(pelvis_drop(demos[n]), 4) for n in group]

@@ -8,6 +8,8 @@ import pytest
 from bench.demos.mvnx import DemoError, Recording, read_mvnx, write_mvnx
 from bench.errors import BenchError
 
+pytestmark = pytest.mark.unit
+
 SEGMENTS = ("Pelvis", "RightHand", "LeftHand")
 
 

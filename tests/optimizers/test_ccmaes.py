@@ -19,6 +19,8 @@ from plugins.optimizers.ccmaes import CCMAES
 
 from .problems import G06, G07, G09, TR2, LinearSphere
 
+pytestmark = pytest.mark.unit
+
 CASES = [
     # problem, budget, relative tolerance, seeds
     (LinearSphere, 3000, 1e-4, range(5)),

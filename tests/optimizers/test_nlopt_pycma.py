@@ -12,6 +12,8 @@ from plugins.optimizers.pycma import PyCMA
 
 from .problems import ALL, G06, G09, TR2, LinearSphere
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.mark.parametrize("make", ALL, ids=[P.name for P in ALL])
 def test_cobyla_reaches_the_known_optimum(make):

@@ -31,11 +31,13 @@ def build(path: Path, **override):
     return cfg, hydra.utils.instantiate(cfg)
 
 
+@pytest.mark.unit
 def test_the_expected_configs_exist():
     assert {p.stem for p in CONFIGS} >= set(EXPECTED)
 
 
 @pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
+@pytest.mark.unit
 def test_config_instantiates_alone(path):
     text = path.read_text()
     assert "${" not in text  # no interpolations
@@ -50,6 +52,7 @@ def test_config_instantiates_alone(path):
 
 
 @pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
+@pytest.mark.unit
 def test_budget_is_respected_at_the_configured_budget(path):
     cfg, opt = build(path)
     p = TR2()
@@ -61,6 +64,7 @@ def test_budget_is_respected_at_the_configured_budget(path):
 
 @pytest.mark.parametrize("budget", [1, 2, 9])
 @pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
+@pytest.mark.unit
 def test_budget_is_respected_at_tiny_budgets(path, budget):
     cfg, opt = build(path, budget=budget)
     r = run_optimizer(opt, G06(), seed=2, budget=budget)
@@ -69,6 +73,7 @@ def test_budget_is_respected_at_tiny_budgets(path, budget):
 
 
 @pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
+@pytest.mark.unit
 def test_same_seed_gives_the_same_history(path):
     def history():
         cfg, opt = build(path, budget=min(300, OmegaConf.load(path).budget))
@@ -78,6 +83,7 @@ def test_same_seed_gives_the_same_history(path):
     assert [(h.x.tobytes(), h.f, h.g.tobytes()) for h in a] == [(h.x.tobytes(), h.f, h.g.tobytes()) for h in b]
 
 
+@pytest.mark.unit
 def test_external_plugin_runs_through_run_optimizer(monkeypatch):
     monkeypatch.syspath_prepend(str(EXAMPLE))
     path = EXAMPLE / "conf" / "optimizer" / "random_search.yaml"
@@ -137,6 +143,7 @@ SCRIPT = textwrap.dedent(
 )
 
 
+@pytest.mark.integration
 def test_plugins_follow_the_contract_on_a_foreign_problem(tmp_path):
     script = tmp_path / "drive_plugins.py"
     script.write_text(SCRIPT)

@@ -20,6 +20,8 @@ from plugins.optimizers.none import NoOptimizer
 
 from .problems import TR2, LinearSphere
 
+pytestmark = pytest.mark.unit
+
 
 class Scripted:
     """An optimizer that evaluates a fixed list of points, then returns `status`."""

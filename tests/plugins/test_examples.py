@@ -56,6 +56,7 @@ def default(tmp_path_factory) -> dict:
     return summary
 
 
+@pytest.mark.unit
 def test_every_example_is_run_end_to_end():
     here = Path(__file__).read_text()
     for folder in sorted(p for p in EXAMPLES.iterdir() if p.is_dir() and not p.name.startswith((".", "_"))):
@@ -63,6 +64,7 @@ def test_every_example_is_run_end_to_end():
         assert f'"{folder.name}"' in here or folder.name in TESTED_ELSEWHERE, f"{folder.name} is not run by a test"
 
 
+@pytest.mark.integration
 def test_cost_half_effort(default, tmp_path):
     bench("half_effort_cost", "cost=half_effort", f"hydra.run.dir={tmp_path}")
     mine = result(tmp_path)
@@ -71,6 +73,7 @@ def test_cost_half_effort(default, tmp_path):
     assert sum(mine["F_by_group"].values()) == pytest.approx(mine["F_initial"], rel=1e-9)
 
 
+@pytest.mark.integration
 def test_demonstration_set_mine(tmp_path):
     bench("my_demos", "init=mine", f"hydra.run.dir={tmp_path}")
     mine = result(tmp_path)
@@ -85,6 +88,7 @@ def test_demonstration_set_mine(tmp_path):
     assert make(tmp_path / "again.mvnx").read_bytes() == (EXAMPLES / "my_demos" / "my_lift.mvnx").read_bytes()
 
 
+@pytest.mark.integration
 def test_task_hand_orientation(default, tmp_path, robot, monkeypatch):
     bench("hand_orientation_task", "controller=hand_orientation", f"hydra.run.dir={tmp_path}")
     assert result(tmp_path)["F_initial"] != default["F_initial"]  # the added level moved the arms
@@ -121,6 +125,7 @@ def test_task_hand_orientation(default, tmp_path, robot, monkeypatch):
     np.testing.assert_allclose(b[:3], -err, rtol=0, atol=1e-15)  # cost * J dq = -gain * cost * e
 
 
+@pytest.mark.integration
 def test_qp_solver_bounded_daqp(default, tmp_path):
     proc = bench("bounded_daqp_solver", "solver=bounded_daqp", f"hydra.run.dir={tmp_path}")
     # the cascade's level QPs went to it (s1: 575 in all, logged every 500)
@@ -128,12 +133,14 @@ def test_qp_solver_bounded_daqp(default, tmp_path):
     assert result(tmp_path)["F_initial"] == default["F_initial"]  # DAQP's answers, bit for bit
 
 
+@pytest.mark.integration
 def test_hierarchy_counting_cascade(default, tmp_path):
     proc = bench("counting_hierarchy", "controller=counting_cascade", f"hydra.run.dir={tmp_path}")
     assert "counting_cascade: 500 solves" in proc.stdout  # one solve per control step (s1: all 500 run)
     assert result(tmp_path)["F_initial"] == default["F_initial"]  # the default cascade's x, bit for bit
 
 
+@pytest.mark.integration
 def test_controller_damped_weighted(tmp_path):
     bench("damped_weighted_controller", "controller=weighted,damped_weighted", f"hydra.sweep.dir={tmp_path}",
           multirun=True)
@@ -141,6 +148,7 @@ def test_controller_damped_weighted(tmp_path):
     assert damped["F_initial"] != weighted["F_initial"]  # the torso's damping changed the motion
 
 
+@pytest.mark.integration
 def test_robot_variants(default, tmp_path):
     bench("icub_variant_robot", "robot=icub_stronger,icub_urdf_limits", f"hydra.sweep.dir={tmp_path}",
           multirun=True)

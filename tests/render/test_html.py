@@ -29,6 +29,7 @@ def grid_folder(tmp_path_factory, r1_run_dir):
     return out
 
 
+@pytest.mark.integration
 def test_pages_are_written_with_relative_links(grid_folder):
     index = build_report(grid_folder, overrides=["html.videos=false"], progress=False)
     text = index.read_text()
@@ -42,11 +43,13 @@ def test_pages_are_written_with_relative_links(grid_folder):
     assert (grid_folder / "report.css").is_file()
 
 
+@pytest.mark.unit
 def test_a_folder_without_runs_csv_is_one_line(tmp_path):
     with pytest.raises(BenchError, match="no runs.csv"):
         build_report(tmp_path, overrides=["html.videos=false"])
 
 
+@pytest.mark.unit
 def test_markdown_table_and_chart():
     table = markdown_table("| set | F |\n|---|---:|\n| r1 | 1.00 |\n")
     assert table.count("<tr>") == 2 and "<th>set</th>" in table and "<td>1.00</td>" in table

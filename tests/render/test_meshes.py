@@ -17,6 +17,7 @@ def meshed_robot():
     return instantiate(load_config().robot, _convert_="all", visual_meshes=True)
 
 
+@pytest.mark.integration
 def test_meshes_are_visual_only_and_weigh_nothing(robot, meshed_robot):
     plain, meshed = robot.model, meshed_robot.model
     group = int(mesh_options()["group"])
@@ -33,6 +34,7 @@ def test_meshes_are_visual_only_and_weigh_nothing(robot, meshed_robot):
     assert np.array_equal(robot.qpos0, meshed_robot.qpos0)
 
 
+@pytest.mark.integration
 def test_f_with_meshes_is_f_without_bit_for_bit(problem_r1, r1_outcome):
     """A real roll-out (r1's start) on the model with meshes: the same F, margins and motion."""
     meshed, _ = build(load_config(["init=r1", "+robot.visual_meshes=true"]))
@@ -45,6 +47,7 @@ def test_f_with_meshes_is_f_without_bit_for_bit(problem_r1, r1_outcome):
     assert outcome.record.grasp_step == r1_outcome.record.grasp_step
 
 
+@pytest.mark.unit
 def test_conversion_is_reproducible(tmp_path):
     """The same COLLADA file converts to the same OBJ bytes in two fresh caches; a second call
     reuses the cache."""
@@ -58,6 +61,7 @@ def test_conversion_is_reproducible(tmp_path):
     assert not list((tmp_path / "a").glob(".*.tmp"))  # no half-written folder left
 
 
+@pytest.mark.unit
 def test_cache_folder_from_the_environment(monkeypatch, tmp_path):
     monkeypatch.setenv("BENCH_MESH_CACHE", str(tmp_path))
     assert cache_dir(mesh_options()) == tmp_path

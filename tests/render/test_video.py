@@ -25,6 +25,7 @@ def _frames(path: Path) -> list[np.ndarray]:
         return [np.asarray(f) for f in reader]
 
 
+@pytest.mark.integration
 def test_a_video_of_the_real_robot(r1_run_dir, tmp_path):
     """Rendered in a spawned process (MUJOCO_GL=egl; this one imported mujoco without it): a
     real MP4 whose frames are neither empty nor of one colour, that move, with a poster."""
@@ -51,6 +52,7 @@ def test_a_video_of_the_real_robot(r1_run_dir, tmp_path):
     assert done.f["initial"] == done.f["best"]  # both re-simulated, equal to the stored F
 
 
+@pytest.mark.integration
 def test_render_refuses_an_f_it_does_not_reproduce(r1_run_dir, tmp_path):
     from bench.render.replay import load_run, replay
 
@@ -79,6 +81,7 @@ def test_render_refuses_an_f_it_does_not_reproduce(r1_run_dir, tmp_path):
     (["run_dir=.", "render.size=[321,240]"], "render.size"),
     (["run_dir=.", "render.camera=top"], "render.camera: unknown preset"),
 ])
+@pytest.mark.integration
 def test_cli_errors_are_one_line(args, expected, tmp_path):
     proc = subprocess.run([sys.executable, "-m", "bench.render", *args], cwd=tmp_path, capture_output=True, text=True,
                           timeout=120)
@@ -87,6 +90,7 @@ def test_cli_errors_are_one_line(args, expected, tmp_path):
     assert len(lines) == 1 and lines[0].startswith("error: ") and expected in lines[0], proc.stderr
 
 
+@pytest.mark.unit
 def test_a_run_without_weights_is_refused(tmp_path):
     from bench.render.replay import load_run
 
@@ -95,6 +99,7 @@ def test_a_run_without_weights_is_refused(tmp_path):
         load_run(tmp_path)
 
 
+@pytest.mark.integration
 def test_view_without_a_display_says_so_in_one_line(monkeypatch, capsys, r1_run_dir):
     from bench import view
 
@@ -106,6 +111,7 @@ def test_view_without_a_display_says_so_in_one_line(monkeypatch, capsys, r1_run_
     assert view.main([]) == view.EXIT_INPUT
 
 
+@pytest.mark.unit
 def test_frames_and_phases():
     from bench.render.timeline import GRASP, REACH, RETURN, frame_instants, phases
 
@@ -125,6 +131,7 @@ def test_frames_and_phases():
     assert ph.at(10) == "reach (no grasp)" and ph.at(60).endswith("fell")
 
 
+@pytest.mark.unit
 def test_config_errors_name_the_key():
     from bench.render.config import load
 
@@ -135,6 +142,7 @@ def test_config_errors_name_the_key():
     assert load(["render.camera=front"]).render.camera == "front"
 
 
+@pytest.mark.unit
 def test_captions_give_the_improvement_as_the_tables_do():
     """F fell from 89.8 to 57.56: the caption says I = 35.9 % (the tables' I), not "-35.9 %"."""
     from bench.render.video import _title

@@ -105,6 +105,7 @@ def _results(out: Path) -> dict:
             for key in df.key}
 
 
+@pytest.mark.integration
 def test_every_backend_gives_the_same_runs_csv(tmp_path):
     """The issue's grid (r1, rall x COBYLA, QUICK) on loky, a real Dask LocalCluster of 2 workers
     and submitit's local cluster (and Ray if installed): runs.csv value for value, result.json's
@@ -131,6 +132,7 @@ def test_every_backend_gives_the_same_runs_csv(tmp_path):
     assert (tmp_path / "submitit" / "submitit").is_dir()  # the jobs' own files and logs
 
 
+@pytest.mark.integration
 def test_faults_are_contained_and_retried(tmp_path, faulty, monkeypatch):
     """loky, 2 workers: a plugin that raises, a run's process killed with SIGKILL mid-run and a run
     over parallel.run_timeout_s fail with their reasons; the other run finishes; the exit status is
@@ -167,6 +169,7 @@ def test_faults_are_contained_and_retried(tmp_path, faulty, monkeypatch):
     assert not any(store.failure(k) for k in again.key)
 
 
+@pytest.mark.integration
 def test_a_dead_loky_worker_fails_only_its_own_run(tmp_path, faulty, monkeypatch):
     """loky, 1 worker: the worker dies under seed 0 while seeds 1-4 wait in the pool's queue. The
     broken pool fails the queued runs too (ShutdownExecutorError, none of them started): they go to
@@ -181,6 +184,7 @@ def test_a_dead_loky_worker_fails_only_its_own_run(tmp_path, faulty, monkeypatch
     assert rc == EXIT_GRID
 
 
+@pytest.mark.integration
 def test_faults_on_dask(tmp_path, faulty):
     """A real LocalCluster of 2 workers: a plugin that raises, a run's process killed with SIGKILL,
     the Dask worker itself killed (KilledWorker): each a failed run with its reason; the others
@@ -248,6 +252,7 @@ def _gone(pid: int, start: str, timeout: float = 60) -> bool:
 
 
 @pytest.mark.parametrize("backend", ["dask", "submitit"])
+@pytest.mark.integration
 def test_a_second_grid_is_refused_on_a_busy_folder(tmp_path, faulty, backend):
     """A grid on Dask (a LocalCluster) or submitit (local jobs) with a run in flight: a second grid
     on the same folder is refused, whatever its backend. Then, on submitit, the job is preempted
@@ -298,6 +303,7 @@ def _staging(store: RunStore, name: str, owner: dict | None, age_s: float = 0) -
     return path
 
 
+@pytest.mark.unit
 def test_clean_staging_keeps_runs_in_flight_elsewhere(tmp_path):
     from bench.table2.store import HOST
 
@@ -315,6 +321,7 @@ def test_clean_staging_keeps_runs_in_flight_elsewhere(tmp_path):
     assert all(p.exists() for p in keep) and not any(p.exists() for p in gone)
 
 
+@pytest.mark.unit
 def test_the_lock_across_machines(tmp_path):
     store = RunStore(tmp_path / "runs")
     store.root.mkdir(parents=True)
@@ -347,6 +354,7 @@ def test_the_lock_across_machines(tmp_path):
         pass
 
 
+@pytest.mark.unit
 def test_a_worker_refuses_another_code_version(tmp_path):
     """The supervisor recomputes the code version on its machine: a run keyed by another one is
     refused with a clear reason, before anything runs."""
@@ -378,6 +386,7 @@ time.sleep(600)
 """
 
 
+@pytest.mark.integration
 def test_an_idle_loky_worker_ends_with_its_grid():
     """kill -9 of the grid process while its loky worker waits for the next run: the worker ends
     by itself (`exit_with_grid`); it would otherwise wait on its own call queue for ever."""

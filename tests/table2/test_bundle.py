@@ -8,6 +8,8 @@ import gzip
 import json
 import shutil
 
+import pytest
+
 from bench.table2.bundle import main
 from bench.table2.grid import plan
 from bench.table2.settings import PROJECT_DIR, load_settings
@@ -24,6 +26,7 @@ def _run_files(run_dir):
     return out
 
 
+@pytest.mark.integration
 def test_export_then_restore_gives_the_grids_store(tiny_grid, tmp_path, capsys):
     out, args, _ = tiny_grid
     bundle, restored = tmp_path / "bundle", tmp_path / "restored"
@@ -49,6 +52,7 @@ def test_export_then_restore_gives_the_grids_store(tiny_grid, tmp_path, capsys):
     assert f"0 restored, {len(keys)} kept" in capsys.readouterr().err
 
 
+@pytest.mark.integration
 def test_a_run_this_machine_does_not_reproduce_is_refused(tiny_grid, tmp_path, capsys):
     out, _, _ = tiny_grid
     bundle = tmp_path / "bundle"
@@ -64,6 +68,7 @@ def test_a_run_this_machine_does_not_reproduce_is_refused(tiny_grid, tmp_path, c
     assert not RunStore(tmp_path / "restored" / "runs").is_complete(key)
 
 
+@pytest.mark.unit
 def test_bad_input_is_one_line(tmp_path, capsys):
     assert main(["export", f"out={tmp_path}"]) == 2
     assert main(["restore", f"from={tmp_path}", f"out={tmp_path / 'x'}"]) == 2
@@ -74,6 +79,7 @@ def test_bad_input_is_one_line(tmp_path, capsys):
     shutil.rmtree(tmp_path / "b", ignore_errors=True)
 
 
+@pytest.mark.unit
 def test_a_restored_run_names_its_bundle_relative_to_the_project(tmp_path):
     """A committed bundle's markers name no machine's folders: inside the project the source
     is recorded relative to it, outside as given."""

@@ -166,6 +166,7 @@ def _bar_totals(stderr: str) -> set[int]:
 
 
 # -- the tests -----------------------------------------------------------------------------------
+@pytest.mark.integration
 def test_a_grid_whose_every_run_failed_exits_1_and_writes_both_pages(plugin, tmp_path):
     """The issue's first command, as a user runs it: exit status 1, one summary block, no
     traceback; report.md and index.html list the failed run, its message as text; the bar counts
@@ -188,6 +189,7 @@ def test_a_grid_whose_every_run_failed_exits_1_and_writes_both_pages(plugin, tmp
     assert "table2: wrote" in proc.stderr and "index.html not written" not in proc.stderr
 
 
+@pytest.mark.integration
 def test_a_failed_run_beside_a_finished_one(plugin, tmp_path, capfd):
     """The issue's second case: boom fails, COBYLA finishes; both pages list the failure, the
     runs table lists both runs; the bar's total is (5 + 1) + (2 + 1) roll-outs, the most these
@@ -213,6 +215,7 @@ def test_a_failed_run_beside_a_finished_one(plugin, tmp_path, capfd):
     assert ("a", {"href": f"html/{cobyla.key}.html"}) in page.tags
 
 
+@pytest.mark.integration
 def test_a_set_with_no_start_and_an_optimizer_with_no_feasible_point(plugin, tmp_path):
     """probe fails on r1 (so r1's start is unknown) with a message that tries to leave its code
     span and its table cell, and on r2 (an infeasible start) evaluates only a point outside the
@@ -234,6 +237,7 @@ def test_a_set_with_no_start_and_an_optimizer_with_no_feasible_point(plugin, tmp
     assert (out / "html" / f"{df.loc['r2'].key}.html").is_file()
 
 
+@pytest.mark.unit
 def test_a_grid_with_no_run(tmp_path, capsys, monkeypatch):
     """The command line refuses an empty grid in one line (exit 2); the writers given no row at
     all (a runs.csv with its header only) still write every table, report.md and index.html."""
@@ -263,5 +267,6 @@ def test_a_grid_with_no_run(tmp_path, capsys, monkeypatch):
     ("two `` ticks", "```two `` ticks```"),
     ("", "—"),
 ])
+@pytest.mark.unit
 def test_md_code_is_one_inert_span(text, span):
     assert md_code(text) == span

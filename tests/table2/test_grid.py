@@ -36,6 +36,7 @@ def _stamps(out):
     return {p.name: p.stat().st_mtime_ns for p in (out / "runs").iterdir() if not p.name.startswith(".")}
 
 
+@pytest.mark.integration
 def test_every_file_and_one_row_per_run(tiny_grid):
     out, _, _ = tiny_grid
     for name in FILES:
@@ -73,6 +74,7 @@ def test_every_file_and_one_row_per_run(tiny_grid):
     assert "### Where the roll-outs went" in report and "| COBYLA | " in report
 
 
+@pytest.mark.integration
 def test_second_run_recomputes_nothing(tiny_grid):
     out, args, _ = tiny_grid
     before = _stamps(out)
@@ -85,6 +87,7 @@ def test_second_run_recomputes_nothing(tiny_grid):
     assert "6 cached, 0 to do" in (out / "table2.log").read_text().splitlines()[-1]
 
 
+@pytest.mark.integration
 def test_killed_worker_output_is_not_counted(tiny_grid, tmp_path):
     out0, _, _ = tiny_grid
     out = tmp_path / "out"
@@ -125,6 +128,7 @@ def _wait_for_one_done_one_running(store: RunStore, proc: subprocess.Popen, dead
     pytest.fail("no finished run and run in progress within the deadline")
 
 
+@pytest.mark.integration
 def test_kill_9_mid_grid_then_resume(tmp_path):
     """``kill -9`` of the process that launched the grid (as of ``make``) mid-way: the grid dies
     with it (parallel.exit_with_parent) and its workers stop by themselves. Then the same
@@ -166,6 +170,7 @@ def test_kill_9_mid_grid_then_resume(tmp_path):
     assert not any(store.staging_root().iterdir())
 
 
+@pytest.mark.integration
 def test_sigterm_ends_the_session_like_ctrl_c(tmp_path):
     """SIGTERM (a scheduler's stop) mid-grid: exit status 130, the finished runs kept, the
     session's end line written and marked interrupted; the same command then does the rest."""
@@ -196,6 +201,7 @@ def test_sigterm_ends_the_session_like_ctrl_c(tmp_path):
     assert f"{sessions[1]['executed']} (interrupted)" in (out / "report.md").read_text()
 
 
+@pytest.mark.integration
 def test_a_run_that_raises_is_a_failed_row(tmp_path, monkeypatch):
     import bench.pipeline
 
@@ -224,6 +230,7 @@ def test_a_run_that_raises_is_a_failed_row(tmp_path, monkeypatch):
     assert not (out / "runs" / ".failed" / bad.key).exists()
 
 
+@pytest.mark.integration
 def test_a_grid_without_r2_or_all_skips_those_figures(tiny_grid, tmp_path):
     out0, _, _ = tiny_grid
     out = tmp_path / "out"
@@ -237,6 +244,7 @@ def test_a_grid_without_r2_or_all_skips_those_figures(tiny_grid, tmp_path):
     assert "fig5_convergence.png skipped: initial set r2" in (out / "report.md").read_text()
 
 
+@pytest.mark.unit
 def test_lock_one_grid_per_folder(tmp_path):
     from bench.errors import BenchError
 
@@ -247,6 +255,7 @@ def test_lock_one_grid_per_folder(tmp_path):
                 pass
 
 
+@pytest.mark.integration
 def test_dry_run_counts_cached_and_runs_nothing(tiny_grid, tmp_path):
     out, args, _ = tiny_grid
     assert run(load_settings([*args, "dry_run=true"]))["todo"] == []

@@ -11,6 +11,7 @@ from bench.table2.grid import plan
 from bench.table2.settings import PROJECT_DIR, load_settings
 from bench.table2.version import code_version, source_files
 
+
 ARGS = ["grid.inits=[r1,all]", "grid.optimizers=[cobyla,ccmaes]", "grid.seeds=3", "grid.budgets.cobyla=3",
         "grid.budgets.ccmaes=3"]
 
@@ -20,6 +21,7 @@ def _keys(args, code="c0"):
     return {(r.optimizer, r.init, r.seed, r.budget): r.key for r in plan(s.grid, s.run_overrides, code)}
 
 
+@pytest.mark.unit
 def test_plan_has_one_run_per_optimizer_init_seed():
     keys = _keys(ARGS)
     assert sorted(keys) == sorted([("cobyla", i, 0, 3) for i in ("r1", "all")]
@@ -27,6 +29,7 @@ def test_plan_has_one_run_per_optimizer_init_seed():
     assert len(set(keys.values())) == len(keys)
 
 
+@pytest.mark.integration  # no roll-out, but seconds composing a grid's run configs: not in the fast set
 def test_key_is_stable_and_changes_with_any_value():
     base = _keys(ARGS)
     assert _keys(ARGS) == base
@@ -50,6 +53,7 @@ def _project_copy(tmp_path):
     return tmp_path
 
 
+@pytest.mark.integration  # no roll-out, but ten seconds of code versions of a project copy: not in the fast set
 def test_code_version_follows_the_files_a_run_executes(tmp_path):
     root = _project_copy(tmp_path)
     store = load_settings([]).grid.store
@@ -94,6 +98,7 @@ def test_code_version_follows_the_files_a_run_executes(tmp_path):
     assert edit("conf/controller/hqp.yaml") != v7  # ... a config group does
 
 
+@pytest.mark.unit
 def test_code_version_resolves_relative_imports(tmp_path):
     root = _project_copy(tmp_path)
     (root / "bench" / "table2" / "sibling.py").write_text("X = 1\n")
@@ -104,11 +109,13 @@ def test_code_version_resolves_relative_imports(tmp_path):
     assert after - before == {"bench/table2/sibling.py"}
 
 
+@pytest.mark.unit
 def test_pinned_code_version(tmp_path):
     store = load_settings(["store.code_version=mine"]).grid.store
     assert code_version(tmp_path, store) == "mine"
 
 
+@pytest.mark.unit
 def test_unknown_choices_and_bad_optimizer_settings_fail_before_any_run():
     with pytest.raises(BenchError, match="optimizer=nope: unknown choice"):
         _keys(["grid.optimizers=[nope]"])

@@ -22,6 +22,7 @@ def _plan(args, code="c0"):
     return plan(s.grid, s.run_overrides, code)
 
 
+@pytest.mark.integration  # no roll-out, but seconds composing a grid's run configs: not in the fast set
 def test_runs_without_perturbation_keep_the_key_they_had():
     """The key of a plain run is the one the grid computed before perturbed starts existed: the
     config composed with init, optimizer, seed and budget, and nothing else."""
@@ -38,6 +39,7 @@ def test_runs_without_perturbation_keep_the_key_they_had():
             assert spec.key == run_key(spec.optimizer, text, "c0")
 
 
+@pytest.mark.integration  # no roll-out, but seconds composing a grid's run configs: not in the fast set
 def test_perturb_starts_gives_a_deterministic_optimizer_n_starts():
     plain = {(s.optimizer, s.init, s.seed): s.key for s in _plan(ARGS)}
     specs = _plan([*ARGS, "grid.perturb_starts=3"])
@@ -53,11 +55,13 @@ def test_perturb_starts_gives_a_deterministic_optimizer_n_starts():
                                                                        if k[0] == "ccmaes"}
 
 
+@pytest.mark.unit
 def test_perturb_starts_is_checked():
     with pytest.raises(BenchError, match=r"^grid.perturb_starts: expected an integer >= 0"):
         load_settings([*ARGS, "grid.perturb_starts=-1"])
 
 
+@pytest.mark.unit
 def test_perturbed_start_is_seeded_small_and_inside_the_bounds():
     lower, upper = np.zeros(10), np.ones(10)
     x0 = np.full(10, 0.5)
@@ -69,6 +73,7 @@ def test_perturbed_start_is_seeded_small_and_inside_the_bounds():
     assert edge.min() == 0.0 and np.all(edge <= upper)
 
 
+@pytest.mark.integration
 def test_the_problem_starts_from_the_perturbed_point():
     from bench.pipeline import build
 

@@ -100,6 +100,7 @@ def beside_reference(tmp_path_factory):
     return root / "out", ref, result
 
 
+@pytest.mark.integration
 def test_an_outside_optimizer_beside_the_reference_with_tests(beside_reference):
     out, ref, _ = beside_reference
     table = pd.read_csv(out / "comparison.csv")
@@ -140,6 +141,7 @@ def test_an_outside_optimizer_beside_the_reference_with_tests(beside_reference):
         assert (out / name).is_file()
 
 
+@pytest.mark.integration
 def test_perturbed_starts_and_the_parquet_files(beside_reference):
     out, _, _ = beside_reference
     runs = pd.read_parquet(out / "runs.parquet")
@@ -160,6 +162,7 @@ def test_perturbed_starts_and_the_parquet_files(beside_reference):
     pd.testing.assert_frame_equal(one, pd.read_csv(out / "runs" / first.key / "history.csv"), check_dtype=False)
 
 
+@pytest.mark.integration  # no roll-out, but seconds composing a grid's run configs: not in the fast set
 def test_a_reference_with_another_task_is_refused_in_one_line(tmp_path, capsys):
     ref = make_reference(tmp_path / "reference", extra=["task.max_tilt=0.4"], inits=("s1",), optimizers=("cobyla",))
     args = ["grid.optimizers=[cobyla]", "grid.inits=[s1]", f"out={tmp_path / 'out'}", f"reference={ref}",
@@ -185,6 +188,7 @@ def test_a_reference_with_another_task_is_refused_in_one_line(tmp_path, capsys):
     assert stderr == [f"error: {line}"]
 
 
+@pytest.mark.unit
 def test_a_reference_that_is_not_there():
     settings = load_settings(["reference=/nonexistent/results", "grid.inits=[r1]", "grid.optimizers=[cobyla]"])
     s_plan = plan(settings.grid, settings.run_overrides, "c0")
@@ -195,6 +199,7 @@ def test_a_reference_that_is_not_there():
         assert for_grid(settings.grid, s_plan, PROJECT_DIR, Path("/tmp/out"))[0] is None
 
 
+@pytest.mark.unit
 def test_first_difference_skips_what_the_grid_varies():
     here = {"init": {"name": "r1"}, "optimizer": {"budget": 3}, "seed": 0,
             "task": {"max_tilt": 0.5, "x0_perturbation": {"index": 1, "scale": 1e-6}},
@@ -206,6 +211,7 @@ def test_first_difference_skips_what_the_grid_varies():
     assert first_difference(there, {**there, "promp": {"n_basis": 5}})[0] == "promp"
 
 
+@pytest.mark.integration  # no roll-out, but seconds composing a grid's run configs: not in the fast set
 def test_a_reference_with_only_history_parquet(tmp_path):
     """A committed reference keeps its roll-outs in one history.parquet (no runs/<key>/history.csv):
     a run's history reads the same from it."""

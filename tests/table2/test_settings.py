@@ -7,6 +7,8 @@ import pytest
 from bench.errors import BenchError
 from bench.table2.settings import load_settings, split_overrides
 
+pytestmark = pytest.mark.unit
+
 
 def test_split_grid_and_run_level_overrides():
     grid, run = split_overrides(["grid.inits=[r1,all]", "controller=weighted", "out=/tmp/x", "quick=true",

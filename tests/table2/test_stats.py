@@ -10,6 +10,8 @@ import pytest
 
 from bench.table2 import stats
 
+pytestmark = pytest.mark.unit
+
 
 def test_identical_samples_give_p_1_and_a12_one_half():
     x = [1.0, 2.0, 3.0, 4.0, 5.0]

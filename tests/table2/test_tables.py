@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import pandas as pd
+import pytest
 from omegaconf import OmegaConf
 
 from bench.table2.aggregate import read_runs_csv, runs_frame, table2_frame, table2_markdown, write_runs_csv
 from bench.table2.figures import _Style, fig_starts
 from bench.table2.settings import load_settings
+
+pytestmark = pytest.mark.unit
 
 Q = [0.25, 0.5, 0.75]
 
@@ -66,7 +69,7 @@ def test_start_figures_with_and_without_a_group(tmp_path):
 
 
 def test_report_claims_from_infeasible_starts(tmp_path):
-    from bench.table2.report import claim_infeasible, claim_improvement
+    from bench.table2.report import claim_improvement, claim_infeasible
     from bench.table2.settings import PROJECT_DIR
     from bench.table2.store import RunStore
 
