@@ -15,10 +15,8 @@ import logging
 import os
 import sys
 from pathlib import Path
-from typing import Any
 
 import hydra
-import numpy as np
 from hydra.core.hydra_config import HydraConfig
 from hydra.errors import HydraException, InstantiationException
 from omegaconf import DictConfig
@@ -26,6 +24,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from bench.config import CONF_DIR, composition_error, instantiate_plugin
 from bench.errors import BenchError, print_text
+from bench.progress import RunProgress
 from bench.results import best_outcome, trajectory_frame, write_run
 
 __all__ = ["check_choices", "main", "run", "trajectory_frame", "usage"]  # trajectory_frame: bench.results'
@@ -46,7 +45,8 @@ def run(cfg: DictConfig) -> dict:
     optimizer = instantiate_plugin(cfg.optimizer, "optimizer")
     name = HydraConfig.get().runtime.choices.get("optimizer", "optimizer")
     budget = int(cfg.optimizer.budget)  # validated by the schema (and run_optimizer)
-    progress = _progress(budget + 1, enabled=name != "none")
+    # at most budget + 1 roll-outs (the start and one per call); the bar ends at those that ran
+    progress = RunProgress(budget + 1, enabled=name != "none")
     result = run_optimizer(optimizer, problem, seed=int(cfg.seed), budget=cfg.optimizer.budget,
                            on_evaluation=progress)
     progress.close()
@@ -64,30 +64,6 @@ def run(cfg: DictConfig) -> dict:
                  f" {summary['wall_s']:.1f} s, status {summary['status']}")
     print(line, flush=True)
     return summary
-
-
-def _progress(total: int | None, enabled: bool):
-    """A progress bar over the run's roll-outs, opened at the first one (so that an input
-    error is reported on a clean line)."""
-    from tqdm import tqdm
-
-    class _Progress:
-        best = np.inf
-        bar = None
-
-        def __call__(self, record: Any) -> None:
-            if self.bar is None:
-                self.bar = tqdm(total=total, disable=not enabled, unit="roll-out", dynamic_ncols=True, file=sys.stderr)
-            if record.feasible and record.f < self.best:
-                self.best = record.f
-                self.bar.set_postfix(best_F=f"{self.best:.2f}")
-            self.bar.update(1)
-
-        def close(self) -> None:
-            if self.bar is not None:
-                self.bar.close()
-
-    return _Progress()
 
 
 GROUPS = ("init", "robot", "controller", "solver", "cost", "optimizer")

@@ -63,6 +63,8 @@ hydra:
   callbacks:
     run_dir:               # records what the run directory adds: a refused run removes it (bench/rundir.py)
       _target_: bench.rundir.RunDir
+    sweep_summary:         # python -m bench -m ...: one line per job at the end of the sweep (bench/sweep.py)
+      _target_: bench.sweep.SweepSummary
   job_logging:
     handlers:
       file:
