@@ -11,11 +11,11 @@ from __future__ import annotations
 import difflib
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from hydra import compose, initialize_config_dir
 from hydra.errors import ConfigCompositionException, HydraException, InstantiationException, OverrideParseException
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from bench.errors import BenchError
@@ -54,6 +54,19 @@ def load_config(overrides: Sequence[str] = (), config_name: str = "config", vali
         if config_name in checks:
             checks[config_name](cfg)
     return cfg
+
+
+def load_file(path: Path, overrides: Sequence[str] = ()) -> DictConfig:
+    """A plain YAML config of the project (not a Hydra one: conf/render.yaml, conf/reach.yaml)
+    with dotted overrides (``render.fps=30``) merged in.
+
+    Raises:
+        BenchError: a malformed file or override, in one line naming the file.
+    """
+    try:
+        return cast(DictConfig, OmegaConf.merge(OmegaConf.load(path), OmegaConf.from_dotlist(list(overrides))))
+    except OmegaConfBaseException as err:
+        raise BenchError(f"{Path(path).name}: {str(err).splitlines()[0]}") from None
 
 
 def composition_error(err: Exception, config: str = "the config") -> BenchError:

@@ -55,10 +55,9 @@ from typing import Any, cast
 import mujoco
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
-from omegaconf.errors import OmegaConfBaseException
 from scipy.optimize import minimize
 
-from bench.config import CONF_DIR, PROJECT_DIR, load_config
+from bench.config import CONF_DIR, PROJECT_DIR, load_config, load_file
 from bench.errors import BenchError
 from bench.robot.support import support_polygon
 
@@ -76,10 +75,7 @@ def load_settings(overrides: Sequence[str] = ()) -> DictConfig:
     Raises:
         BenchError: a malformed override or a value out of range, naming its key.
     """
-    try:
-        cfg = cast(DictConfig, OmegaConf.merge(OmegaConf.load(CONFIG_FILE), OmegaConf.from_dotlist(list(overrides))))
-    except OmegaConfBaseException as err:
-        raise BenchError(f"{CONFIG_FILE.name}: {str(err).splitlines()[0]}") from None
+    cfg = load_file(CONFIG_FILE, overrides)
     s = cfg.reach
     g = s.x
     if not (float(g.step) > 0 and float(g.stop) >= float(g.start)):

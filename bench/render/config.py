@@ -14,9 +14,8 @@ from dataclasses import dataclass
 from typing import Any, cast
 
 from omegaconf import DictConfig, OmegaConf
-from omegaconf.errors import OmegaConfBaseException
 
-from bench.config import CONF_DIR
+from bench.config import CONF_DIR, load_file
 from bench.errors import BenchError
 
 CONFIG_FILE = CONF_DIR / "render.yaml"
@@ -36,10 +35,7 @@ def load(overrides: Sequence[str] = ()) -> DictConfig:
     Raises:
         BenchError: a malformed override or a value out of range, naming its key.
     """
-    try:
-        cfg = cast(DictConfig, OmegaConf.merge(OmegaConf.load(CONFIG_FILE), OmegaConf.from_dotlist(list(overrides))))
-    except OmegaConfBaseException as err:
-        raise BenchError(f"{CONFIG_FILE.name}: {str(err).splitlines()[0]}") from None
+    cfg = load_file(CONFIG_FILE, overrides)
     validate(cfg)
     return cfg
 

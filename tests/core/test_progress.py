@@ -28,6 +28,16 @@ def _records(n: int, f0: float = 10.0) -> list[SimpleNamespace]:
     return [SimpleNamespace(feasible=True, f=f0 - k) for k in range(n)]
 
 
+def _last_draw(total: int, records: int) -> str:
+    """The last line a bar of `total` draws after `records` roll-outs and its close."""
+    out = io.StringIO()
+    bar = progress.RunProgress(total, file=out)
+    for record in _records(records):
+        bar(record)
+    bar.close()
+    return _draws(out.getvalue())[-1]
+
+
 def test_live_only_on_a_terminal():
     assert progress.live(_Terminal()) is True
     assert progress.live(io.StringIO()) is False
@@ -39,23 +49,13 @@ def test_live_only_on_a_terminal():
 
 def test_a_run_that_stops_early_ends_its_bar_at_its_count():
     """COBYLA at budget 20 took 20 roll-outs of the 21 the bar allowed: the bar ends 20/20 100%."""
-    out = io.StringIO()
-    bar = progress.RunProgress(21, file=out)
-    for record in _records(20):
-        bar(record)
-    bar.close()
-    last = _draws(out.getvalue())[-1]
+    last = _last_draw(total=21, records=20)
     assert "20/20" in last and "100%" in last and "21" not in last.split("|")[-1], last
     assert "best_F=-9.00" in last  # the best feasible F so far, on the last line too
 
 
 def test_a_run_that_uses_its_whole_budget_keeps_its_total():
-    out = io.StringIO()
-    bar = progress.RunProgress(21, file=out)
-    for record in _records(21):
-        bar(record)
-    bar.close()
-    assert "21/21" in _draws(out.getvalue())[-1]
+    assert "21/21" in _last_draw(total=21, records=21)
 
 
 def test_an_infeasible_point_is_counted_but_never_the_best():
